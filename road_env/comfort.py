@@ -350,11 +350,17 @@ def sos_step(sos: np.ndarray, zi: np.ndarray, x: float) -> float:
     """
     y = x
     for k in range(sos.shape[0]):
-        out = sos[k, 0] * y + zi[k, 0]
-        zi[k, 0] = sos[k, 1] * y - sos[k, 4] * out + zi[k, 1]
-        zi[k, 1] = sos[k, 2] * y - sos[k, 5] * out
-        y = out
+        y, zi[k, 0], zi[k, 1] = sos_section(sos[k, 0], sos[k, 1], sos[k, 2], sos[k, 4],
+                                            sos[k, 5], y, zi[k, 0], zi[k, 1])
     return y
+
+
+@numba.njit(inline="always")
+def sos_section(b0: float, b1: float, b2: float, a1: float, a2: float, x: float, z0: float,
+                z1: float) -> tuple[float, float, float]:
+    """One second-order section, direct form II transposed: (output, new z0, new z1)."""
+    out = b0 * x + z0
+    return out, b1 * x - a1 * out + z1, b2 * x - a2 * out
 
 
 @numba.njit(cache=True)

@@ -2,8 +2,9 @@
 
 :class:`HalfCarCore` holds N vehicles, their roads, their causal Wk comfort filters and their
 road estimators, and advances all of them with one compiled kernel (:func:`_step_kernel`)
-that calls the one physics function, :func:`road_env.dynamics.newmark_substep`. The single
-environment is a core of size one.
+that steps the vehicles ``LANES`` at a time through the one physics code,
+:func:`road_env.dynamics.newmark_block` (SIMD over vehicles). The single environment is a
+core of size one.
 
 Step pipeline (every variant shares it): clip and scale the action; for each of the
 ``control_dt / sim_dt`` substeps, apply the actuator lag, take a Newmark-Newton step, run the
@@ -21,19 +22,32 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
-from road_env.comfort import sos_step, wk_sos
+from road_env.comfort import sos_section, wk_sos
 from road_env.dynamics import (
+    B_A,
+    B_H1,
+    B_H2,
+    B_ITERS,
+    B_LIVE,
+    B_STATUS,
+    B_U1,
+    B_U2,
+    B_X,
+    BLOCK_ROWS,
+    LANES,
     STATUS_OK,
     IntegratorSettings,
     NewtonConvergenceError,
+    _force_terms,
     damping_matrix,
-    deflections,
     effective_stiffness,
+    entries,
     mass_matrix,
+    model_constants,
+    newmark_block,
     newmark_constants,
-    newmark_substep,
-    nonlinear_terms,
     static_equilibrium,
+    upper,
 )
 from road_env.params import VehicleParams
 from road_env.road import (
@@ -322,112 +336,194 @@ def _observe_kernel(idx, state, road, k, speed, n_valid, p, inv_scales, cfg, sen
         _observe_one(i, state, road, k, speed, n_valid, p, inv_scales, cfg, sensors, obs)
 
 
-@njit(cache=True)
-def _step_one(i, action, state, zi, road, k, steps, speed, n_valid, p, mdiag, cmat, kbar, nm,
-              sos, inv_scales, cfg, terms, rewards, iters, status, sensors, obs, work, saved,
-              zi_saved):
-    """One control step (nsub Newmark steps) of member i, then its observation.
+# The step kernel's block buffer, one flat array (so that its lane loops vectorize without
+# run-time alias checks): the physics rows of road_env.dynamics (B_*), then these, each
+# LANES wide, then the Wk filter state, two rows (z0, z1) per section.
+_R_UC1, _R_UC2, _R_DONE, _R_ITERS, _R_CODE, _R_Y = range(BLOCK_ROWS, BLOCK_ROWS + 6)
+_R_ACC_C, _R_ACC_T, _R_ACC_Y, _R_ACC_A = range(BLOCK_ROWS + 6, BLOCK_ROWS + 10)
+_R_WK = BLOCK_ROWS + 10
 
-    work (N, 3, 5), saved (N, 17) and zi_saved (N, n_sec, 2) are per-member scratch space,
-    so that the step allocates nothing (and threads over the batch share nothing)."""
-    ws = work[i, 0:3]
+
+@njit(cache=True, error_model="numpy")
+def _lag_lanes(blk, lag):
+    """First-order actuator lag, exact over the substep (lag = exp(-sim_dt / tau))."""
+    for ln in range(LANES):
+        live = blk[B_LIVE * LANES + ln] > 0.0
+        uc1 = blk[_R_UC1 * LANES + ln]
+        uc2 = blk[_R_UC2 * LANES + ln]
+        u1 = blk[B_U1 * LANES + ln]
+        u2 = blk[B_U2 * LANES + ln]
+        blk[B_U1 * LANES + ln] = uc1 + (u1 - uc1) * lag if live else u1
+        blk[B_U2 * LANES + ln] = uc2 + (u2 - uc2) * lag if live else u2
+
+
+@njit(cache=True, error_model="numpy")
+def _end_newton_lanes(blk):
+    """A failed Newton step ends the lane's control step (its state is rolled back)."""
+    for ln in range(LANES):
+        live = blk[B_LIVE * LANES + ln] > 0.0
+        st = blk[B_STATUS * LANES + ln]
+        blk[_R_ITERS * LANES + ln] += blk[B_ITERS * LANES + ln] if live else 0.0
+        blk[_R_CODE * LANES + ln] = st if live & (st != 0.0) else blk[_R_CODE * LANES + ln]
+        ok = live & (st == 0.0)
+        blk[B_LIVE * LANES + ln] = 1.0 if ok else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _wk_lanes(blk, sos):
+    """The seat acceleration of the live lanes through the Wk filter; output in row _R_Y.
+
+    Lane by lane: the sections form a dependent chain, so this is latency-bound and SIMD
+    over lanes gains nothing (measured), while skipping idle lanes does."""
+    for ln in range(LANES):
+        if blk[B_LIVE * LANES + ln] > 0.0:
+            y = blk[B_A * LANES + ln]  # seat acceleration z_d''
+            for q in range(sos.shape[0]):
+                o = (_R_WK + 2 * q) * LANES + ln
+                y, blk[o], blk[o + LANES] = sos_section(sos[q, 0], sos[q, 1], sos[q, 2],
+                                                        sos[q, 4], sos[q, 5], y, blk[o],
+                                                        blk[o + LANES])
+            blk[_R_Y * LANES + ln] = y
+
+
+@njit(cache=True, error_model="numpy")
+def _reward_lanes(blk, c, inv_r2, inv_s1, inv_s2, f2max, bump_stop):
+    """Accumulate the reward terms of the live lanes after a substep; bump-stop check."""
+    l1, l2, kw1, kw2 = c[0], c[1], c[8], c[9]
+    for ln in range(LANES):
+        live = blk[B_LIVE * LANES + ln] > 0.0
+        x1 = blk[(B_X + 1) * LANES + ln]
+        x2 = blk[(B_X + 2) * LANES + ln]
+        x3 = blk[(B_X + 3) * LANES + ln]
+        x4 = blk[(B_X + 4) * LANES + ln]
+        # Eq. 1-2 and the tyre deflections, as road_env.dynamics.deflections.
+        d1 = x1 - l1 * x2 - x3
+        d2 = x1 + l2 * x2 - x4
+        t1 = x3 - blk[B_H1 * LANES + ln]
+        t2 = x4 - blk[B_H2 * LANES + ln]
+        # Dynamic tyre force (compression positive) over the static load, Eq. 6-7.
+        _, _, w1, w2, _, _, _, _ = _force_terms(d1, d2, t1, t2, c)
+        f1 = -(kw1 * t1 + w1) * inv_s1
+        f2 = -(kw2 * t2 + w2) * inv_s2
+        u1 = blk[B_U1 * LANES + ln]
+        u2 = blk[B_U2 * LANES + ln]
+        y = blk[_R_Y * LANES + ln]
+        blk[_R_DONE * LANES + ln] += 1.0 if live else 0.0
+        blk[_R_ACC_C * LANES + ln] += y * y if live else 0.0
+        blk[_R_ACC_T * LANES + ln] += 0.5 * (d1 * d1 + d2 * d2) * inv_r2 if live else 0.0
+        blk[_R_ACC_Y * LANES + ln] += 0.5 * (f1 * f1 + f2 * f2) if live else 0.0
+        blk[_R_ACC_A * LANES + ln] += 0.5 * (u1 * u1 + u2 * u2) / f2max if live else 0.0
+        bump = live & ((abs(d1) > bump_stop) | (abs(d2) > bump_stop))
+        blk[_R_CODE * LANES + ln] = STATUS_BUMP_STOP if bump else blk[_R_CODE * LANES + ln]
+        blk[B_LIVE * LANES + ln] = 0.0 if bump else blk[B_LIVE * LANES + ln]
+
+
+@njit(cache=True)
+def _step_block(mem, b, m, blk, action, state, zi, road, k, p, sos, cfg, terms,
+                rewards, iters, status, kt, ct, md, c, nm):
+    """One control step of members mem[b : b + LANES] (fewer at the end: padded lanes
+    are not live), LANES at a time; commits state, filter and reward terms."""
     nsub = int(cfg[_C_NSUB])
     tol = cfg[_C_TOL]
     max_iter = int(cfg[_C_MAXIT])
     lag = cfg[_C_LAG]
     max_force = cfg[_C_MAXF]
-    bump_stop = cfg[_C_BUMP]
-    kw1 = p[7]
-    kw2 = p[8]
-    iters[i] = 0
-    status[i] = 0
-    # The one place where an action becomes force: u = clip(a, -1, 1) * max_force.
-    u1c = min(1.0, max(-1.0, action[i, 0])) * max_force
-    u2c = min(1.0, max(-1.0, action[i, 1])) * max_force
-    s = state[i]
-    # The state before the step, for a rollback.
-    saved[i, :] = s
-    zi_saved[i, :, :] = zi[i]
-    x = s[0:5]
-    v = s[5:10]
-    a = s[10:15]
-    done = 0
-    acc_c = 0.0
-    acc_t = 0.0
-    acc_y = 0.0
-    acc_a = 0.0
+    f2max = max_force * max_force
+    nsec = sos.shape[0]
+    for ln in range(LANES):
+        i = mem[min(b + ln, m - 1)]
+        s = state[i]
+        for r in range(15):
+            blk[r * LANES + ln] = s[r]
+        blk[B_U1 * LANES + ln] = s[15]
+        blk[B_U2 * LANES + ln] = s[16]
+        # The one place where an action becomes force: u = clip(a, -1, 1) * max_force.
+        blk[_R_UC1 * LANES + ln] = min(1.0, max(-1.0, action[i, 0])) * max_force
+        blk[_R_UC2 * LANES + ln] = min(1.0, max(-1.0, action[i, 1])) * max_force
+        blk[B_LIVE * LANES + ln] = 1.0 if b + ln < m else 0.0
+        for r in range(_R_DONE, _R_WK):
+            blk[r * LANES + ln] = 0.0
+        for q in range(nsec):
+            blk[(_R_WK + 2 * q) * LANES + ln] = zi[i, q, 0]
+            blk[(_R_WK + 2 * q + 1) * LANES + ln] = zi[i, q, 1]
     for j in range(nsub):
-        idx = k[i] + j + 1
-        h1 = road[i, idx, 0]
-        h2 = road[i, idx, 1]
-        # First-order actuator lag, exact over the substep (lag = exp(-sim_dt / tau)).
-        s[15] = u1c + (s[15] - u1c) * lag
-        s[16] = u2c + (s[16] - u2c) * lag
-        it, st = newmark_substep(x, v, a, h1, h2, s[15], s[16], p, mdiag, cmat, kbar, nm,
-                                 tol, max_iter, ws)
-        iters[i] += it
-        if st != 0:
-            status[i] = st
-            break
-        done += 1
-        y = sos_step(sos, zi[i], a[0])
-        acc_c += y * y
-        d1, d2, t1, t2 = deflections(x, h1, h2, p)
-        acc_t += 0.5 * (d1 * d1 + d2 * d2) * cfg[_C_INV_R2]
-        # Dynamic tyre force (compression positive) over the static load, Eq. 6-7.
-        _, _, w1, w2, _, _, _, _ = nonlinear_terms(d1, d2, t1, t2, p)
-        f1 = -(kw1 * t1 + w1) * cfg[_C_INV_S1]
-        f2 = -(kw2 * t2 + w2) * cfg[_C_INV_S2]
-        acc_y += 0.5 * (f1 * f1 + f2 * f2)
-        acc_a += 0.5 * (s[15] * s[15] + s[16] * s[16]) / (max_force * max_force)
-        if abs(d1) > bump_stop or abs(d2) > bump_stop:
-            status[i] = STATUS_BUMP_STOP
-            break
-    for c in range(5):
-        terms[i, c] = 0.0
-    if status[i] == 1 or status[i] == 2:
-        s[:] = saved[i]
-        zi[i, :, :] = zi_saved[i]
-    else:
-        k[i] += done
-        if done > 0:
-            terms[i, 0] = -cfg[_C_W0] * acc_c / done
-            terms[i, 1] = -cfg[_C_W0 + 1] * acc_t / done
-            terms[i, 2] = -cfg[_C_W0 + 2] * acc_y / done
-            terms[i, 3] = -cfg[_C_W0 + 3] * acc_a / done
-    if status[i] != 0:
-        terms[i, 4] = -cfg[_C_PEN]
-    rewards[i] = terms[i, 0] + terms[i, 1] + terms[i, 2] + terms[i, 3] + terms[i, 4]
-    steps[i] += 1
-    _observe_one(i, state, road, k, speed, n_valid, p, inv_scales, cfg, sensors, obs)
+        for ln in range(LANES):
+            i = mem[min(b + ln, m - 1)]
+            blk[B_H1 * LANES + ln] = road[i, k[i] + j + 1, 0]
+            blk[B_H2 * LANES + ln] = road[i, k[i] + j + 1, 1]
+        _lag_lanes(blk, lag)
+        newmark_block(blk, kt, ct, md, c, nm, tol, max_iter)
+        _end_newton_lanes(blk)
+        _wk_lanes(blk, sos)
+        _reward_lanes(blk, c, cfg[_C_INV_R2], cfg[_C_INV_S1], cfg[_C_INV_S2], f2max,
+                      cfg[_C_BUMP])
+    for ln in range(min(LANES, m - b)):
+        i = mem[b + ln]
+        code = int(blk[_R_CODE * LANES + ln])
+        iters[i] = int(blk[_R_ITERS * LANES + ln])
+        status[i] = code
+        for t in range(5):
+            terms[i, t] = 0.0
+        # A failed Newton step leaves the member as it was before the control step.
+        if code != 1 and code != 2:
+            s = state[i]
+            for r in range(15):
+                s[r] = blk[r * LANES + ln]
+            s[15] = blk[B_U1 * LANES + ln]
+            s[16] = blk[B_U2 * LANES + ln]
+            for q in range(nsec):
+                zi[i, q, 0] = blk[(_R_WK + 2 * q) * LANES + ln]
+                zi[i, q, 1] = blk[(_R_WK + 2 * q + 1) * LANES + ln]
+            done = int(blk[_R_DONE * LANES + ln])
+            k[i] += done
+            if done > 0:
+                for t in range(4):
+                    terms[i, t] = -cfg[_C_W0 + t] * blk[(_R_ACC_C + t) * LANES + ln] / done
+        if code != 0:
+            terms[i, 4] = -cfg[_C_PEN]
+        rewards[i] = terms[i, 0] + terms[i, 1] + terms[i, 2] + terms[i, 3] + terms[i, 4]
 
 
 def _step_batch(action, active, state, zi, road, k, steps, speed, n_valid, p, mdiag, cmat,
-                kbar, nm, sos, inv_scales, cfg, terms, rewards, iters, status, sensors, obs,
-                work, saved, zi_saved):
-    """Advance every active member by one control step (:func:`_step_one`), then observe.
+                kbar, nm, sos, inv_scales, cfg, terms, rewards, iters, status, sensors, obs):
+    """Advance every active member by one control step, then observe.
 
-    action (N, 2) in [-1, 1] (clipped); state (N, 17) = [X, V, A, U]; zi (N, n_sec, 2) Wk
-    filter state; road (N, L, 2); k (N,) sample index of the current state. Writes terms
-    (N, 5) weighted reward terms (REWARD_TERMS order), rewards (N,), iters, status, sensors
-    and obs. Returns -1, changing nothing, if an active action is NaN. On a failed Newton
-    step the member is left as it was before the control step.
+    Per substep: actuator lag, a Newmark-Newton step (:func:`road_env.dynamics.newmark_block`,
+    LANES members at a time), the Wk filter, the reward terms. action (N, 2) in [-1, 1]
+    (clipped); state (N, 17) = [X, V, A, U]; zi (N, n_sec, 2) Wk filter state; road
+    (N, L, 2); k (N,) sample index of the current state. Writes terms (N, 5) weighted reward
+    terms (REWARD_TERMS order), rewards (N,), iters, status, sensors and obs. Returns -1,
+    changing nothing, if an active action is NaN. On a failed Newton step the member is
+    left as it was before the control step.
     """
     n = state.shape[0]
     for i in range(n):
         if active[i] and (np.isnan(action[i, 0]) or np.isnan(action[i, 1])):
             return -1
+    mem = np.empty(n, dtype=np.int64)
+    m = 0
     for i in range(n):
         if active[i]:
-            _step_one(i, action, state, zi, road, k, steps, speed, n_valid, p, mdiag, cmat,
-                      kbar, nm, sos, inv_scales, cfg, terms, rewards, iters, status, sensors,
-                      obs, work, saved, zi_saved)
+            mem[m] = i
+            m += 1
         else:
             iters[i] = 0
             status[i] = 0
             rewards[i] = 0.0
-            for c in range(5):
-                terms[i, c] = 0.0
+            for t in range(5):
+                terms[i, t] = 0.0
+    blk = np.zeros((_R_WK + 2 * sos.shape[0]) * LANES)
+    kt = upper(kbar)
+    ct = entries(cmat)
+    md = (mdiag[0], mdiag[1], mdiag[2], mdiag[3], mdiag[4])
+    c = model_constants(p)
+    for b in range(0, m, LANES):
+        _step_block(mem, b, m, blk, action, state, zi, road, k, p, sos, cfg, terms,
+                    rewards, iters, status, kt, ct, md, c, nm)
+    for r in range(m):
+        i = mem[r]
+        steps[i] += 1
+        _observe_one(i, state, road, k, speed, n_valid, p, inv_scales, cfg, sensors, obs)
     return 0
 
 
@@ -475,12 +571,12 @@ PARALLEL_MIN_ENVS = 64
 @njit(cache=True)
 def _warm_kernel(n_warm, zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
                  cmat, kbar, nm, sos, inv_scales, cfg, terms, rewards, iters, status, sensors,
-                 obs, work, saved, zi_saved, failed):
+                 obs, failed):
     """``n_warm`` passive control steps of the active members, in one call."""
     for _ in range(n_warm):
         _step_kernel(zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag, cmat,
                      kbar, nm, sos, inv_scales, cfg, terms, rewards, iters, status, sensors,
-                     obs, work, saved, zi_saved)
+                     obs)
         for i in range(active.shape[0]):
             if active[i] and status[i] != 0:
                 failed[i] = True
@@ -552,9 +648,6 @@ class HalfCarCore:
         self.iters = np.zeros(n_envs, dtype=np.int64)
         self.status = np.zeros(n_envs, dtype=np.int64)
         self._noise = NOMINAL_NOISE * c.sensor_noise
-        # Per-member scratch of the step kernel: Newmark workspace, rollback copies.
-        self._scratch = (np.zeros((n_envs, 3, 5)), np.zeros((n_envs, 17)),
-                         np.zeros_like(self.zi))
         self._executor = None
         self._chunk_cache: list | None = None
         cfg = np.zeros(_N_CFG)
@@ -657,7 +750,7 @@ class HalfCarCore:
                          self.steps, self.speed, self.n_valid, self._p, self._mdiag,
                          self._cmat, self._kbar, self._nm, self._sos, self._inv_scales,
                          self._cfg, self.terms, self.rewards, self.iters, self.status,
-                         self.sensors, self.obs, *self._scratch, failed)
+                         self.sensors, self.obs, failed)
         for a, saved in zip((self.terms, self.rewards, self.iters, self.status, self.steps,
                              self.sensors, self.obs), keep, strict=True):
             a[...] = saved
@@ -693,7 +786,7 @@ class HalfCarCore:
                 action, active, self.state, self.zi, self.road, self.k, self.steps,
                 self.speed, self.n_valid, self._p, self._mdiag, self._cmat, self._kbar,
                 self._nm, self._sos, self._inv_scales, self._cfg, self.terms, self.rewards,
-                self.iters, self.status, self.sensors, self.obs, *self._scratch,
+                self.iters, self.status, self.sensors, self.obs,
             )
             if code != 0:
                 raise ValueError(f"action must not contain NaN, got {action.tolist()}")
@@ -713,7 +806,7 @@ class HalfCarCore:
                     self.speed[sl], self.n_valid[sl], self._p, self._mdiag, self._cmat,
                     self._kbar, self._nm, self._sos, self._inv_scales, self._cfg,
                     self.terms[sl], self.rewards[sl], self.iters[sl], self.status[sl],
-                    self.sensors[sl], self.obs[sl], *(s[sl] for s in self._scratch))))
+                    self.sensors[sl], self.obs[sl])))
             self._chunk_cache = out
         return self._chunk_cache
 

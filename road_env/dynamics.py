@@ -1,8 +1,10 @@
 """The physics: the paper's 5-DOF non-linear half car and its Newmark-Newton integrator.
 
-This is the only implementation of the dynamics. The open-loop :func:`road_env.simulate`,
-the single environment and the native vector environment all step the vehicle through
-:func:`newmark_substep`.
+This is the only implementation of the dynamics. The open-loop :func:`road_env.simulate`
+steps one vehicle through :func:`newmark_substep`; the single and the native vector
+environment step vehicles LANES at a time through :func:`newmark_block`. Both are built from
+the same inlined pieces (residual, Newton correction, Newmark right-hand side and update)
+and agree bit for bit.
 
 Model (paper Eq. 1-9, matrices as read in ``shared/paper/NOTES.md``), state
 ``X = [z_d, z_b, phi_b, z_w1, z_w2]``::
@@ -48,6 +50,8 @@ __all__ = [
     "newmark_constants",
     "effective_stiffness",
     "newmark_substep",
+    "newmark_block",
+    "LANES",
     "static_equilibrium",
     "linear_state_space",
     "NewtonConvergenceError",
@@ -190,6 +194,26 @@ def input_force(h: np.ndarray, u: np.ndarray, params: VehicleParams) -> np.ndarr
     )
 
 
+# Scalars the compiled steps read, hoisted out of the parameter array so that the batch
+# loop below has no memory operand that could alias its block (which lets LLVM vectorize it).
+@njit(cache=True)
+def model_constants(p):
+    """``(l_1, l_2, k_b1, k_b2, beta_1, beta_2, k_w1 beta_3, k_w2 beta_3, k_w1, k_w2)``."""
+    return (p[_L1], p[_L2], p[_KB1], p[_KB2], p[_BETA1], p[_BETA2], p[_KW1] * p[_BETA3],
+            p[_KW2] * p[_BETA3], p[_KW1], p[_KW2])
+
+
+@njit(inline="always")
+def _force_terms(d1, d2, t1, t2, c):
+    g1 = c[2] * d1 * d1 * (c[4] + c[5] * d1)
+    g2 = c[3] * d2 * d2 * (c[4] + c[5] * d2)
+    s1 = c[2] * d1 * (2.0 * c[4] + 3.0 * c[5] * d1)
+    s2 = c[3] * d2 * (2.0 * c[4] + 3.0 * c[5] * d2)
+    q1 = c[6]
+    q2 = c[7]
+    return g1, g2, q1 * t1 * t1, q2 * t2 * t2, s1, s2, 2.0 * q1 * t1, 2.0 * q2 * t2
+
+
 @njit(cache=True)
 def nonlinear_terms(d1, d2, t1, t2, p):
     """The non-linear parts of the force laws (Eq. 4-7) and their slopes.
@@ -199,13 +223,7 @@ def nonlinear_terms(d1, d2, t1, t2, p):
     ``g_i = k_bi (beta_1 d_i^2 + beta_2 d_i^3)``, the tyre forces beyond linear
     ``w_i = k_wi beta_3 t_i^2``, and their derivatives s_i = dg_i/dd_i, y_i = dw_i/dt_i.
     """
-    g1 = p[_KB1] * d1 * d1 * (p[_BETA1] + p[_BETA2] * d1)
-    g2 = p[_KB2] * d2 * d2 * (p[_BETA1] + p[_BETA2] * d2)
-    s1 = p[_KB1] * d1 * (2.0 * p[_BETA1] + 3.0 * p[_BETA2] * d1)
-    s2 = p[_KB2] * d2 * (2.0 * p[_BETA1] + 3.0 * p[_BETA2] * d2)
-    q1 = p[_KW1] * p[_BETA3]
-    q2 = p[_KW2] * p[_BETA3]
-    return g1, g2, q1 * t1 * t1, q2 * t2 * t2, s1, s2, 2.0 * q1 * t1, 2.0 * q2 * t2
+    return _force_terms(d1, d2, t1, t2, model_constants(p))
 
 
 @njit(cache=True)
@@ -255,122 +273,188 @@ def effective_stiffness(params: VehicleParams, nm: np.ndarray) -> np.ndarray:
     )
 
 
-@njit(cache=True)
-def _add_input_force(h1, h2, u1, u2, p, f):
-    """f += F(h, u), the right-hand side of Eq. 9 with the actuator forces."""
-    f[1] += u1 + u2
-    f[2] += -p[_L1] * u1 + p[_L2] * u2
-    f[3] += p[_KW1] * h1 - u1
-    f[4] += p[_KW2] * h2 - u2
+# The step is written on scalars and tuples (values, not memory), in small always-inlined
+# pieces: the one-vehicle step (newmark_substep) and the LANES-vehicle step (newmark_block)
+# are the same code, so they agree bit for bit.
 
 
 @njit(cache=True)
-def _newton(kmat, f, x, h1, h2, p, tol, max_iter):
-    """Newton-Raphson on R(X) = kmat X + F_NL(X, h) - f (Eq. 10, 13-14); x is updated.
+def upper(kmat):
+    """The 15 entries of a symmetric 5x5 matrix on and above the diagonal, row by row."""
+    return (kmat[0, 0], kmat[0, 1], kmat[0, 2], kmat[0, 3], kmat[0, 4], kmat[1, 1],
+            kmat[1, 2], kmat[1, 3], kmat[1, 4], kmat[2, 2], kmat[2, 3], kmat[2, 4],
+            kmat[3, 3], kmat[3, 4], kmat[4, 4])
 
-    Converged when max|R| <= tol * max(max|f|, 1 N). kmat is symmetric, and so is the
-    Jacobian kmat + dF_NL/dX (Eq. 13), solved by an unrolled LDL^T factorisation: the 5x5
-    algebra is written out on scalars so that it stays in registers. Returns
-    (corrections, status).
+
+@njit(cache=True)
+def entries(cmat):
+    """The 25 entries of a 5x5 matrix, row by row."""
+    return (cmat[0, 0], cmat[0, 1], cmat[0, 2], cmat[0, 3], cmat[0, 4],
+            cmat[1, 0], cmat[1, 1], cmat[1, 2], cmat[1, 3], cmat[1, 4],
+            cmat[2, 0], cmat[2, 1], cmat[2, 2], cmat[2, 3], cmat[2, 4],
+            cmat[3, 0], cmat[3, 1], cmat[3, 2], cmat[3, 3], cmat[3, 4],
+            cmat[4, 0], cmat[4, 1], cmat[4, 2], cmat[4, 3], cmat[4, 4])
+
+
+@njit(inline="always")
+def _residual(kt, f, x, h1, h2, c):
+    """R = kmat X + F_NL(X, h) - f (Eq. 10 with Eq. 4-7), max|R| and the slopes of F_NL."""
+    k00, k01, k02, k03, k04, k11, k12, k13, k14, k22, k23, k24, k33, k34, k44 = kt
+    x0, x1, x2, x3, x4 = x
+    l1 = c[0]
+    l2 = c[1]
+    d1 = x1 - l1 * x2 - x3
+    d2 = x1 + l2 * x2 - x4
+    g1, g2, w1, w2, s1, s2, y1, y2 = _force_terms(d1, d2, x3 - h1, x4 - h2, c)
+    r0 = k00 * x0 + k01 * x1 + k02 * x2 + k03 * x3 + k04 * x4 - f[0]
+    r1 = k01 * x0 + k11 * x1 + k12 * x2 + k13 * x3 + k14 * x4 + g1 + g2 - f[1]
+    r2 = k02 * x0 + k12 * x1 + k22 * x2 + k23 * x3 + k24 * x4 - l1 * g1 + l2 * g2 - f[2]
+    r3 = k03 * x0 + k13 * x1 + k23 * x2 + k33 * x3 + k34 * x4 - g1 + w1 - f[3]
+    r4 = k04 * x0 + k14 * x1 + k24 * x2 + k34 * x3 + k44 * x4 - g2 + w2 - f[4]
+    rmax = max(abs(r0), abs(r1), abs(r2), abs(r3), abs(r4))
+    return (r0, r1, r2, r3, r4), rmax, s1, s2, y1, y2
+
+
+@njit(inline="always")
+def _correction(kt, r, s1, s2, y1, y2, c):
+    """dX = -J^-1 R with J = kmat + dF_NL/dX (Eq. 13), by LDL^T of the symmetric J.
+
+    dF_NL/dX is as :func:`nonlinear_jacobian`: rank-one terms along e1, e2 and the tyre
+    terms. Returns (dX, ok); ok is False unless every pivot is positive (then dX is void).
     """
-    l1 = p[_L1]
-    l2 = p[_L2]
-    k00, k01, k02, k03, k04 = kmat[0, 0], kmat[0, 1], kmat[0, 2], kmat[0, 3], kmat[0, 4]
-    k11, k12, k13, k14 = kmat[1, 1], kmat[1, 2], kmat[1, 3], kmat[1, 4]
-    k22, k23, k24 = kmat[2, 2], kmat[2, 3], kmat[2, 4]
-    k33, k34, k44 = kmat[3, 3], kmat[3, 4], kmat[4, 4]
-    f0, f1, f2, f3, f4 = f[0], f[1], f[2], f[3], f[4]
-    x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
-    limit = tol * max(1.0, abs(f0), abs(f1), abs(f2), abs(f3), abs(f4))
+    k00, k01, k02, k03, k04, k11, k12, k13, k14, k22, k23, k24, k33, k34, k44 = kt
+    l1 = c[0]
+    l2 = c[1]
+    j11 = k11 + s1 + s2
+    j12 = k12 - l1 * s1 + l2 * s2
+    j13 = k13 - s1
+    j14 = k14 - s2
+    j22 = k22 + l1 * l1 * s1 + l2 * l2 * s2
+    j23 = k23 + l1 * s1
+    j24 = k24 - l2 * s2
+    j33 = k33 + s1 + y1
+    j44 = k44 + s2 + y2
+    e0 = k00
+    m10 = k01 / e0
+    m20 = k02 / e0
+    m30 = k03 / e0
+    m40 = k04 / e0
+    e1 = j11 - m10 * m10 * e0
+    m21 = (j12 - m20 * m10 * e0) / e1
+    m31 = (j13 - m30 * m10 * e0) / e1
+    m41 = (j14 - m40 * m10 * e0) / e1
+    e2 = j22 - m20 * m20 * e0 - m21 * m21 * e1
+    m32 = (j23 - m30 * m20 * e0 - m31 * m21 * e1) / e2
+    m42 = (j24 - m40 * m20 * e0 - m41 * m21 * e1) / e2
+    e3 = j33 - m30 * m30 * e0 - m31 * m31 * e1 - m32 * m32 * e2
+    m43 = (k34 - m40 * m30 * e0 - m41 * m31 * e1 - m42 * m32 * e2) / e3
+    e4 = j44 - m40 * m40 * e0 - m41 * m41 * e1 - m42 * m42 * e2 - m43 * m43 * e3
+    ok = (e0 > 0.0) & (e1 > 0.0) & (e2 > 0.0) & (e3 > 0.0) & (e4 > 0.0)
+    q0 = -r[0]
+    q1 = -r[1] - m10 * q0
+    q2 = -r[2] - m20 * q0 - m21 * q1
+    q3 = -r[3] - m30 * q0 - m31 * q1 - m32 * q2
+    q4 = -r[4] - m40 * q0 - m41 * q1 - m42 * q2 - m43 * q3
+    z4 = q4 / e4
+    z3 = q3 / e3 - m43 * z4
+    z2 = q2 / e2 - m32 * z3 - m42 * z4
+    z1 = q1 / e1 - m21 * z2 - m31 * z3 - m41 * z4
+    z0 = q0 / e0 - m10 * z1 - m20 * z2 - m30 * z3 - m40 * z4
+    return (z0, z1, z2, z3, z4), ok
+
+
+@njit(inline="always")
+def _add(x, z):
+    return (x[0] + z[0], x[1] + z[1], x[2] + z[2], x[3] + z[3], x[4] + z[4])
+
+
+@njit(inline="always")
+def _limit(tol, f):
+    """Newton's convergence bound: tol * max(max|f|, 1 N)."""
+    return tol * max(1.0, abs(f[0]), abs(f[1]), abs(f[2]), abs(f[3]), abs(f[4]))
+
+
+@njit(cache=True, error_model="numpy")
+def _newton(kt, f, x, h1, h2, c, tol, max_iter):
+    """Newton-Raphson on R(X) = kmat X + F_NL(X, h) - f (Eq. 10, 13-14) from X = x.
+
+    Converged when max|R| <= tol * max(max|f|, 1 N). Returns (X, corrections, status).
+    """
+    limit = _limit(tol, f)
     it = 0
-    status = STATUS_OK
     while True:
-        # Eq. 10 with the non-linear forces of Eq. 4-7.
-        d1 = x1 - l1 * x2 - x3
-        d2 = x1 + l2 * x2 - x4
-        g1, g2, w1, w2, s1, s2, y1, y2 = nonlinear_terms(d1, d2, x3 - h1, x4 - h2, p)
-        r0 = k00 * x0 + k01 * x1 + k02 * x2 + k03 * x3 + k04 * x4 - f0
-        r1 = k01 * x0 + k11 * x1 + k12 * x2 + k13 * x3 + k14 * x4 + g1 + g2 - f1
-        r2 = k02 * x0 + k12 * x1 + k22 * x2 + k23 * x3 + k24 * x4 - l1 * g1 + l2 * g2 - f2
-        r3 = k03 * x0 + k13 * x1 + k23 * x2 + k33 * x3 + k34 * x4 - g1 + w1 - f3
-        r4 = k04 * x0 + k14 * x1 + k24 * x2 + k34 * x3 + k44 * x4 - g2 + w2 - f4
-        rmax = max(abs(r0), abs(r1), abs(r2), abs(r3), abs(r4))
+        r, rmax, s1, s2, y1, y2 = _residual(kt, f, x, h1, h2, c)
         if not np.isfinite(rmax):
-            status = STATUS_NONFINITE
-            break
+            return x, it, STATUS_NONFINITE
         if rmax <= limit:
-            break
+            return x, it, STATUS_OK
         if it >= max_iter:
-            status = STATUS_NEWTON_FAILED
-            break
-        # Eq. 13: J = kmat + dF_NL/dX (as nonlinear_jacobian: along e1, e2, tyre terms).
-        j11 = k11 + s1 + s2
-        j12 = k12 - l1 * s1 + l2 * s2
-        j13 = k13 - s1
-        j14 = k14 - s2
-        j22 = k22 + l1 * l1 * s1 + l2 * l2 * s2
-        j23 = k23 + l1 * s1
-        j24 = k24 - l2 * s2
-        j33 = k33 + s1 + y1
-        j44 = k44 + s2 + y2
-        # LDL^T of the symmetric J.
-        e0 = k00
-        if not e0 > 0.0:
-            status = STATUS_NEWTON_FAILED
-            break
-        m10 = k01 / e0
-        m20 = k02 / e0
-        m30 = k03 / e0
-        m40 = k04 / e0
-        e1 = j11 - m10 * m10 * e0
-        if not e1 > 0.0:
-            status = STATUS_NEWTON_FAILED
-            break
-        m21 = (j12 - m20 * m10 * e0) / e1
-        m31 = (j13 - m30 * m10 * e0) / e1
-        m41 = (j14 - m40 * m10 * e0) / e1
-        e2 = j22 - m20 * m20 * e0 - m21 * m21 * e1
-        if not e2 > 0.0:
-            status = STATUS_NEWTON_FAILED
-            break
-        m32 = (j23 - m30 * m20 * e0 - m31 * m21 * e1) / e2
-        m42 = (j24 - m40 * m20 * e0 - m41 * m21 * e1) / e2
-        e3 = j33 - m30 * m30 * e0 - m31 * m31 * e1 - m32 * m32 * e2
-        if not e3 > 0.0:
-            status = STATUS_NEWTON_FAILED
-            break
-        m43 = (k34 - m40 * m30 * e0 - m41 * m31 * e1 - m42 * m32 * e2) / e3
-        e4 = j44 - m40 * m40 * e0 - m41 * m41 * e1 - m42 * m42 * e2 - m43 * m43 * e3
-        if not e4 > 0.0:
-            status = STATUS_NEWTON_FAILED
-            break
-        # Solve J dX = -R (Eq. 13) and update X (Eq. 14).
-        y0 = -r0
-        y1 = -r1 - m10 * y0
-        y2 = -r2 - m20 * y0 - m21 * y1
-        y3 = -r3 - m30 * y0 - m31 * y1 - m32 * y2
-        y4 = -r4 - m40 * y0 - m41 * y1 - m42 * y2 - m43 * y3
-        z4 = y4 / e4
-        z3 = y3 / e3 - m43 * z4
-        z2 = y2 / e2 - m32 * z3 - m42 * z4
-        z1 = y1 / e1 - m21 * z2 - m31 * z3 - m41 * z4
-        z0 = y0 / e0 - m10 * z1 - m20 * z2 - m30 * z3 - m40 * z4
-        x0 += z0
-        x1 += z1
-        x2 += z2
-        x3 += z3
-        x4 += z4
+            return x, it, STATUS_NEWTON_FAILED
+        z, ok = _correction(kt, r, s1, s2, y1, y2, c)
+        if not ok:
+            return x, it, STATUS_NEWTON_FAILED
+        x = _add(x, z)
         it += 1
-    x[0] = x0
-    x[1] = x1
-    x[2] = x2
-    x[3] = x3
-    x[4] = x4
-    return it, status
+
+
+@njit(inline="always")
+def _newmark_rhs(x, v, a, h1, h2, u1, u2, nm, md, ct, c):
+    """Fbar = F(h, u) + M (a0 X + a2 V + a3 A) + C (a1 X + a4 V + a5 A) (Eq. 12), and the
+    predictor X + dt V + dt^2/2 A (constant acceleration over the step)."""
+    a0, a1, a2, a3, a4, a5, dt = nm[0], nm[1], nm[2], nm[3], nm[4], nm[5], nm[6]
+    x0, x1, x2, x3, x4 = x
+    v0, v1, v2, v3, v4 = v
+    q0, q1, q2, q3, q4 = a
+    d0 = a1 * x0 + a4 * v0 + a5 * q0
+    d1 = a1 * x1 + a4 * v1 + a5 * q1
+    d2 = a1 * x2 + a4 * v2 + a5 * q2
+    d3 = a1 * x3 + a4 * v3 + a5 * q3
+    d4 = a1 * x4 + a4 * v4 + a5 * q4
+    f0 = (md[0] * (a0 * x0 + a2 * v0 + a3 * q0) + ct[0] * d0 + ct[1] * d1 + ct[2] * d2
+          + ct[3] * d3 + ct[4] * d4)
+    f1 = (md[1] * (a0 * x1 + a2 * v1 + a3 * q1) + ct[5] * d0 + ct[6] * d1 + ct[7] * d2
+          + ct[8] * d3 + ct[9] * d4 + (u1 + u2))
+    f2 = (md[2] * (a0 * x2 + a2 * v2 + a3 * q2) + ct[10] * d0 + ct[11] * d1 + ct[12] * d2
+          + ct[13] * d3 + ct[14] * d4 + (-c[0] * u1 + c[1] * u2))
+    f3 = (md[3] * (a0 * x3 + a2 * v3 + a3 * q3) + ct[15] * d0 + ct[16] * d1 + ct[17] * d2
+          + ct[18] * d3 + ct[19] * d4 + (c[8] * h1 - u1))
+    f4 = (md[4] * (a0 * x4 + a2 * v4 + a3 * q4) + ct[20] * d0 + ct[21] * d1 + ct[22] * d2
+          + ct[23] * d3 + ct[24] * d4 + (c[9] * h2 - u2))
+    hdt = 0.5 * dt * dt
+    xp = (x0 + dt * v0 + hdt * q0, x1 + dt * v1 + hdt * q1, x2 + dt * v2 + hdt * q2,
+          x3 + dt * v3 + hdt * q3, x4 + dt * v4 + hdt * q4)
+    return (f0, f1, f2, f3, f4), xp
+
+
+@njit(inline="always")
+def _newmark_update(x, v, a, xn, nm):
+    """A and V at t_{i+1} from X at t_{i+1} (Eq. 11)."""
+    a0, a2, a3, dt, gamma = nm[0], nm[2], nm[3], nm[6], nm[7]
+    an = (a0 * (xn[0] - x[0]) - a2 * v[0] - a3 * a[0],
+          a0 * (xn[1] - x[1]) - a2 * v[1] - a3 * a[1],
+          a0 * (xn[2] - x[2]) - a2 * v[2] - a3 * a[2],
+          a0 * (xn[3] - x[3]) - a2 * v[3] - a3 * a[3],
+          a0 * (xn[4] - x[4]) - a2 * v[4] - a3 * a[4])
+    b = 1.0 - gamma
+    vn = (v[0] + dt * (b * a[0] + gamma * an[0]), v[1] + dt * (b * a[1] + gamma * an[1]),
+          v[2] + dt * (b * a[2] + gamma * an[2]), v[3] + dt * (b * a[3] + gamma * an[3]),
+          v[4] + dt * (b * a[4] + gamma * an[4]))
+    return vn, an
+
+
+@njit(cache=True, error_model="numpy")
+def _newmark_one(x, v, a, h1, h2, u1, u2, kt, ct, md, c, nm, tol, max_iter):
+    """One Newmark-Newton step of one vehicle on tuples: (X, V, A, iterations, status)."""
+    f, xp = _newmark_rhs(x, v, a, h1, h2, u1, u2, nm, md, ct, c)
+    xn, it, status = _newton(kt, f, xp, h1, h2, c, tol, max_iter)
+    if status != STATUS_OK:
+        return x, v, a, it, status
+    vn, an = _newmark_update(x, v, a, xn, nm)
+    return xn, vn, an, it, STATUS_OK
 
 
 @njit(cache=True)
-def newmark_substep(x, v, a, h1, h2, u1, u2, p, mdiag, cmat, kbar, nm, tol, max_iter, ws):
+def newmark_substep(x, v, a, h1, h2, u1, u2, p, mdiag, cmat, kbar, nm, tol, max_iter):
     """Advance one vehicle by one Newmark step (Eq. 10-14), in place.
 
     Parameters
@@ -389,8 +473,6 @@ def newmark_substep(x, v, a, h1, h2, u1, u2, p, mdiag, cmat, kbar, nm, tol, max_
         :func:`newmark_constants`.
     tol, max_iter :
         Newton tolerance (relative residual) and iteration cap.
-    ws : ndarray
-        Workspace of shape (3, 5) or larger.
 
     Returns
     -------
@@ -398,48 +480,128 @@ def newmark_substep(x, v, a, h1, h2, u1, u2, p, mdiag, cmat, kbar, nm, tol, max_
         Newton corrections applied, and STATUS_OK / STATUS_NEWTON_FAILED / STATUS_NONFINITE.
         On failure x, v, a are left at t_i.
     """
-    a0 = nm[0]
-    a1 = nm[1]
-    a2 = nm[2]
-    a3 = nm[3]
-    a4 = nm[4]
-    a5 = nm[5]
-    dt = nm[6]
-    gamma = nm[7]
-    fbar = ws[0]
-    xk = ws[1]
-    dx = ws[2]
-    # Eq. 12: Fbar = F + M (a0 X + a2 V + a3 A) + C (a1 X + a4 V + a5 A).
+    xt = (x[0], x[1], x[2], x[3], x[4])
+    vt = (v[0], v[1], v[2], v[3], v[4])
+    at = (a[0], a[1], a[2], a[3], a[4])
+    md = (mdiag[0], mdiag[1], mdiag[2], mdiag[3], mdiag[4])
+    xn, vn, an, it, status = _newmark_one(xt, vt, at, h1, h2, u1, u2, upper(kbar),
+                                          entries(cmat), md, model_constants(p), nm, tol,
+                                          max_iter)
     for r in range(5):
-        dx[r] = a1 * x[r] + a4 * v[r] + a5 * a[r]
-    for r in range(5):
-        s = mdiag[r] * (a0 * x[r] + a2 * v[r] + a3 * a[r])
-        for c in range(5):
-            s += cmat[r, c] * dx[c]
-        fbar[r] = s
-        # Predictor: constant acceleration over the step.
-        xk[r] = x[r] + dt * v[r] + 0.5 * dt * dt * a[r]
-    _add_input_force(h1, h2, u1, u2, p, fbar)
-    # Eq. 10-11: R = Kbar X + F_NL(X) - Fbar with Kbar = K + a0 M + a1 C.
-    it, status = _newton(kbar, fbar, xk, h1, h2, p, tol, max_iter)
-    if status != STATUS_OK:
-        return it, status
-    for r in range(5):
-        a_new = a0 * (xk[r] - x[r]) - a2 * v[r] - a3 * a[r]
-        v[r] = v[r] + dt * ((1.0 - gamma) * a[r] + gamma * a_new)
-        a[r] = a_new
-        x[r] = xk[r]
-    return it, STATUS_OK
+        x[r] = xn[r]
+        v[r] = vn[r]
+        a[r] = an[r]
+    return it, status
 
 
-@njit(cache=True)
-def _static_equilibrium_kernel(h1, h2, u1, u2, p, kmat, tol, max_iter, x, ws):
+# ------------------------------------------------------------------ batches of vehicles
+
+LANES = 8
+"""Vehicles stepped together by :func:`newmark_block` (SIMD lanes; padded when fewer)."""
+
+# Rows of a block buffer, each LANES wide (buffer index row * LANES + lane). Rows from
+# BLOCK_ROWS on are the caller's.
+B_X, B_V, B_A, B_H1, B_H2, B_U1, B_U2 = 0, 5, 10, 15, 16, 17, 18
+B_LIVE, B_ITERS, B_STATUS, B_FALLBACK = 19, 20, 21, 22
+BLOCK_ROWS = 23
+
+
+@njit(cache=True, error_model="numpy")
+def _lanes(blk, kt, ct, md, c, nm, tol, max_iter):
+    """The common case of a step for every lane at once, branch-free so that it vectorizes:
+    Newton converged at the predictor or after one correction. Lanes that need more (or
+    fail) are marked B_FALLBACK and left unchanged; :func:`newmark_block` redoes them."""
+    nm = (nm[0], nm[1], nm[2], nm[3], nm[4], nm[5], nm[6], nm[7])
+    for ln in range(LANES):
+        x = (blk[ln], blk[LANES + ln], blk[2 * LANES + ln], blk[3 * LANES + ln],
+             blk[4 * LANES + ln])
+        v = (blk[5 * LANES + ln], blk[6 * LANES + ln], blk[7 * LANES + ln],
+             blk[8 * LANES + ln], blk[9 * LANES + ln])
+        a = (blk[10 * LANES + ln], blk[11 * LANES + ln], blk[12 * LANES + ln],
+             blk[13 * LANES + ln], blk[14 * LANES + ln])
+        h1 = blk[B_H1 * LANES + ln]
+        h2 = blk[B_H2 * LANES + ln]
+        live = blk[B_LIVE * LANES + ln] > 0.0
+        f, xp = _newmark_rhs(x, v, a, h1, h2, blk[B_U1 * LANES + ln],
+                             blk[B_U2 * LANES + ln], nm, md, ct, c)
+        limit = _limit(tol, f)
+        r, rmax, s1, s2, y1, y2 = _residual(kt, f, xp, h1, h2, c)
+        done0 = rmax <= limit
+        z, ok = _correction(kt, r, s1, s2, y1, y2, c)
+        x1 = _add(xp, z)
+        _, rmax1, _, _, _, _ = _residual(kt, f, x1, h1, h2, c)
+        done1 = ok & (rmax1 <= limit) & (max_iter >= 1)
+        xn = (xp[0] if done0 else x1[0], xp[1] if done0 else x1[1],
+              xp[2] if done0 else x1[2], xp[3] if done0 else x1[3],
+              xp[4] if done0 else x1[4])
+        vn, an = _newmark_update(x, v, a, xn, nm)
+        good = live & (done0 | done1)
+        xs = xn if good else x
+        vs = vn if good else v
+        as_ = an if good else a
+        blk[ln], blk[LANES + ln], blk[2 * LANES + ln] = xs[0], xs[1], xs[2]
+        blk[3 * LANES + ln], blk[4 * LANES + ln] = xs[3], xs[4]
+        blk[5 * LANES + ln], blk[6 * LANES + ln], blk[7 * LANES + ln] = vs[0], vs[1], vs[2]
+        blk[8 * LANES + ln], blk[9 * LANES + ln] = vs[3], vs[4]
+        blk[10 * LANES + ln], blk[11 * LANES + ln] = as_[0], as_[1]
+        blk[12 * LANES + ln], blk[13 * LANES + ln] = as_[2], as_[3]
+        blk[14 * LANES + ln] = as_[4]
+        blk[B_ITERS * LANES + ln] = 0.0 if done0 else 1.0
+        blk[B_STATUS * LANES + ln] = 0.0
+        blk[B_FALLBACK * LANES + ln] = 1.0 if (live & ~good) else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def newmark_block(blk, kt, ct, md, c, nm, tol, max_iter):
+    """Advance the live lanes of a block by one Newmark step (Eq. 10-14), in place.
+
+    ``blk`` is a flat buffer of ``rows * LANES`` values (rows B_*): X, V, A, the road
+    (B_H1, B_H2) and forces (B_U1, B_U2) at t_{i+1}, and B_LIVE (> 0 for the lanes to
+    step). Writes B_ITERS and B_STATUS; a lane that fails keeps its state at t_i. The
+    constants are ``upper(kbar)``, ``entries(cmat)``, diag(M) as a tuple,
+    ``model_constants(p)`` and :func:`newmark_constants`. Every lane's result equals
+    :func:`newmark_substep` on it, bit for bit: the vectorized common case is the same
+    code, and the others are redone by the one-vehicle step.
+    """
+    n_live = 0
+    for ln in range(LANES):
+        n_live += blk[B_LIVE * LANES + ln] > 0.0
+    # A block with few live lanes (the single environment) is cheaper lane by lane.
+    if n_live > LANES // 4:
+        _lanes(blk, kt, ct, md, c, nm, tol, max_iter)
+    else:
+        for ln in range(LANES):
+            live = blk[B_LIVE * LANES + ln] > 0.0
+            blk[B_FALLBACK * LANES + ln] = 1.0 if live else 0.0
+    for ln in range(LANES):
+        if blk[B_FALLBACK * LANES + ln] > 0.0:
+            x = (blk[ln], blk[LANES + ln], blk[2 * LANES + ln], blk[3 * LANES + ln],
+                 blk[4 * LANES + ln])
+            v = (blk[5 * LANES + ln], blk[6 * LANES + ln], blk[7 * LANES + ln],
+                 blk[8 * LANES + ln], blk[9 * LANES + ln])
+            a = (blk[10 * LANES + ln], blk[11 * LANES + ln], blk[12 * LANES + ln],
+                 blk[13 * LANES + ln], blk[14 * LANES + ln])
+            xn, vn, an, it, status = _newmark_one(
+                x, v, a, blk[B_H1 * LANES + ln], blk[B_H2 * LANES + ln],
+                blk[B_U1 * LANES + ln], blk[B_U2 * LANES + ln], kt, ct, md, c, nm, tol,
+                max_iter)
+            for r in range(5):
+                blk[r * LANES + ln] = xn[r]
+                blk[(5 + r) * LANES + ln] = vn[r]
+                blk[(10 + r) * LANES + ln] = an[r]
+            blk[B_ITERS * LANES + ln] = it
+            blk[B_STATUS * LANES + ln] = status
+
+
+@njit(cache=True, error_model="numpy")
+def _static_equilibrium_kernel(h1, h2, u1, u2, p, kmat, tol, max_iter, x):
     """Solve K X + F_NL(X, h) = F(h, u) for X by Newton; X starts as given. Returns status."""
-    f = ws[0]
+    c = model_constants(p)
+    f = (0.0, u1 + u2, -c[0] * u1 + c[1] * u2, c[8] * h1 - u1, c[9] * h2 - u2)
+    xn, _, status = _newton(upper(kmat), f, (x[0], x[1], x[2], x[3], x[4]), h1, h2, c, tol,
+                            max_iter)
     for r in range(5):
-        f[r] = 0.0
-    _add_input_force(h1, h2, u1, u2, p, f)
-    _, status = _newton(kmat, f, x, h1, h2, p, tol, max_iter)
+        x[r] = xn[r]
     return status
 
 
@@ -463,10 +625,9 @@ def static_equilibrium(
     phi = (h[1] - h[0]) / params.wheelbase
     z_b = h[0] + params.l_1 * phi
     x = np.array([z_b - params.l_s * phi, z_b, phi, h[0], h[1]])
-    ws = np.zeros((1, 5))
     status = _static_equilibrium_kernel(
         float(h[0]), float(h[1]), float(u[0]), float(u[1]), p, stiffness_matrix(params),
-        1e-12, 50, x, ws,
+        1e-12, 50, x,
     )
     if status != STATUS_OK:
         raise NewtonConvergenceError(

@@ -68,7 +68,6 @@ def sensor_rows(xs, vs, accs, l1, l2):
 
 @njit(cache=True)
 def _simulate_kernel(xs, vs, accs, road, force, p, mdiag, cmat, kbar, nm, tol, max_iter, iters):
-    ws = np.empty((3, 5))
     n = xs.shape[0]
     for k in range(n - 1):
         for r in range(5):
@@ -77,7 +76,7 @@ def _simulate_kernel(xs, vs, accs, road, force, p, mdiag, cmat, kbar, nm, tol, m
             accs[k + 1, r] = accs[k, r]
         it, status = newmark_substep(
             xs[k + 1], vs[k + 1], accs[k + 1], road[k + 1, 0], road[k + 1, 1],
-            force[k + 1, 0], force[k + 1, 1], p, mdiag, cmat, kbar, nm, tol, max_iter, ws,
+            force[k + 1, 0], force[k + 1, 1], p, mdiag, cmat, kbar, nm, tol, max_iter,
         )
         iters[k + 1] = it
         if status != STATUS_OK:

@@ -12,13 +12,30 @@ from scipy.integrate import solve_ivp
 
 from road_env import IntegratorSettings, NewtonConvergenceError, VehicleParams, simulate
 from road_env.dynamics import (
+    B_H1,
+    B_H2,
+    B_ITERS,
+    B_LIVE,
+    B_STATUS,
+    B_U1,
+    B_U2,
+    B_X,
+    BLOCK_ROWS,
+    LANES,
     damping_matrix,
+    effective_stiffness,
+    entries,
     linear_state_space,
     mass_matrix,
+    model_constants,
+    newmark_block,
+    newmark_constants,
+    newmark_substep,
     nonlinear_force,
     nonlinear_jacobian,
     static_equilibrium,
     stiffness_matrix,
+    upper,
 )
 
 # A strongly non-linear variant, so that the tests see the non-linear terms (with the paper's
@@ -367,3 +384,42 @@ def test_simulate_rejects_bad_input(kwargs, match):
 def test_integrator_settings_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
         IntegratorSettings(**kwargs)
+
+
+@pytest.mark.parametrize("n_live", [1, LANES // 2, LANES])
+def test_newmark_block_equals_newmark_substep_bit_for_bit(n_live):
+    """The LANES-wide step (the environments') is the one-vehicle step (simulate's), lane by
+    lane, whichever path a lane takes: converged at once, after several Newton iterations,
+    or failed (state kept); idle lanes are not touched."""
+    p = STRONG
+    pa = p.as_array()
+    nm = newmark_constants(1e-3)
+    mdiag = np.diag(mass_matrix(p)).copy()
+    cmat = damping_matrix(p)
+    kbar = effective_stiffness(p, nm)
+    consts = (upper(kbar), entries(cmat), tuple(mdiag), model_constants(pa), nm)
+    rng = np.random.default_rng(3)
+    blk = np.zeros(BLOCK_ROWS * LANES)
+    rows = blk.reshape(BLOCK_ROWS, LANES)
+    state = rng.normal(scale=[0.01] * 5 + [0.1] * 5 + [1.0] * 5, size=(LANES, 15))
+    road = rng.normal(scale=0.01, size=(LANES, 2))
+    force = rng.normal(scale=500.0, size=(LANES, 2))
+    road[1] = (0.4, -0.3)  # a jump that needs several Newton iterations
+    road[2, 0] = np.nan  # a non-finite input: the step fails and keeps the state
+    rows[B_X:B_X + 15] = state.T
+    rows[B_H1], rows[B_H2] = road.T
+    rows[B_U1], rows[B_U2] = force.T
+    rows[B_LIVE] = np.arange(LANES) < n_live
+    max_iter = 4
+    newmark_block(blk, *consts[:4], consts[4], 1e-10, max_iter)
+    statuses = set()
+    for ln in range(LANES):
+        x, v, a = state[ln, :5].copy(), state[ln, 5:10].copy(), state[ln, 10:].copy()
+        if ln < n_live:
+            it, st = newmark_substep(x, v, a, road[ln, 0], road[ln, 1], force[ln, 0],
+                                     force[ln, 1], pa, mdiag, cmat, kbar, nm, 1e-10, max_iter)
+            assert rows[B_ITERS, ln] == it and rows[B_STATUS, ln] == st
+            statuses.add((min(it, 2), st))
+        np.testing.assert_array_equal(rows[B_X:B_X + 15, ln], np.r_[x, v, a])
+    if n_live == LANES:  # every path was taken
+        assert {(1, 0), (2, 0)} <= statuses and any(st != 0 for _, st in statuses)
