@@ -58,8 +58,11 @@ instrument for the wheel-acceleration column is the second difference (5-point s
 the wheel displacement band-passed to ``instrument_band`` (2-12 Hz), a signal that is
 correlated with the true wheel acceleration around wheel hop but carries almost no aliased
 content (the wheel displacement falls off as ``1/f^2`` above hop) nor the accelerometer's
-noise. If the IV solution's residual exceeds ``iv_guard`` times the least-squares residual
-(a weak instrument), the least-squares solution is used.
+noise. If the IV solution's residual exceeds ``iv_guard`` times the least-squares residual,
+or if it breaks the sign structure of the wheel's equation of motion (``a_1 > 0``,
+``a_2 < 0``, ``a_4 >= 0``) or puts ``a_1`` below the least-squares value (which errors in
+the wheel-acceleration regressor shrink: attenuation bias), the instrument is taken as weak
+and the least-squares solution is used.
 
 Streaming and cadence
 ---------------------
@@ -226,6 +229,22 @@ def _refit_body(i, ridge, b_aa, b_ay, gain, body_ok):
 
 
 @njit(cache=True)
+def _admissible(iv, ols):
+    """Whether an IV solution is consistent with the wheel's equation of motion.
+
+    Per corner, a_1 = m_w/k_w > 0, a_2 = -k_b/k_w < 0 and a_4 = 1/k_w >= 0 (0: no force
+    data), whatever the parameter values; and a_1 at least the least-squares a_1, which
+    errors in the wheel-acceleration regressor (aliasing, noise) shrink (attenuation
+    bias). A weak instrument breaks these; the least-squares solution is used then."""
+    h = N_CORNER - 1
+    for c in range(2):
+        b = c * h
+        if not (iv[b] > 0.0 and iv[b + 1] < 0.0 and iv[b + 3] >= 0.0 and iv[b] >= ols[b]):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _refit_delay(i, ridge, guard, d_za, d_zy, d_aa, d_ay, d_yy, coef, ready):
     """Solve member i's delay-relation system (IV, least squares as the weak-instrument guard)."""
     if d_yy[i] <= 0.0:
@@ -241,7 +260,7 @@ def _refit_delay(i, ridge, guard, d_za, d_zy, d_aa, d_ay, d_yy, coef, ready):
     if _solve(d_za[i], rhs, ridge, iv):
         r_iv = _residual(d_aa[i], d_ay[i], d_yy[i], iv[:, 0])
         r_ols = _residual(d_aa[i], d_ay[i], d_yy[i], theta)
-        if r_iv <= guard * max(r_ols, 0.0):
+        if r_iv <= guard * max(r_ols, 0.0) and _admissible(iv[:, 0], theta):
             theta = iv[:, 0]
     h = N_CORNER - 1
     for j in range(h):

@@ -189,3 +189,22 @@ def test_env_ica_observation_with_the_estimator():
     n = len(prev)
     true = road[1500 + i:n, 1] - road[1500:n - i, 1]
     assert band_mac(true, prev[1500:n - i, i - 1], DT) > 0.9
+
+
+def test_iv_admissibility_follows_the_wheel_equation_of_motion():
+    """The IV solution is kept only with the signs of m_w/k_w, -k_b/k_w, 1/k_w per corner
+    and an a_1 no smaller than least squares' (attenuation bias); else least squares."""
+    from estimators.online import _admissible
+
+    corner = [P.m_w1 / P.k_w1, -P.k_b1 / P.k_w1, -P.b_b1 / P.k_w1, 1.0 / P.k_w1]
+    good = np.array(corner + corner)
+    ols = good.copy()
+    ols[[0, 4]] *= 0.5  # least squares' a_1 shrunk by aliasing
+    assert _admissible(good, ols)
+    passive_car = good.copy()
+    passive_car[[3, 7]] = 0.0  # no force data: a_4 solved as 0
+    assert _admissible(passive_car, ols)
+    for j, value in [(0, -1e-4), (1, 0.05), (3, -1e-6), (4, 0.4 * good[4]), (5, 0.1)]:
+        bad = good.copy()
+        bad[j] = value
+        assert not _admissible(bad, ols), j
