@@ -506,6 +506,17 @@ B_LIVE, B_ITERS, B_STATUS, B_FALLBACK = 19, 20, 21, 22
 BLOCK_ROWS = 23
 
 
+@njit(inline="always")
+def _lane_state(blk, ln):
+    """(X, V, A) of lane ln of a block, as tuples."""
+    return ((blk[ln], blk[LANES + ln], blk[2 * LANES + ln], blk[3 * LANES + ln],
+             blk[4 * LANES + ln]),
+            (blk[5 * LANES + ln], blk[6 * LANES + ln], blk[7 * LANES + ln],
+             blk[8 * LANES + ln], blk[9 * LANES + ln]),
+            (blk[10 * LANES + ln], blk[11 * LANES + ln], blk[12 * LANES + ln],
+             blk[13 * LANES + ln], blk[14 * LANES + ln]))
+
+
 @njit(cache=True, error_model="numpy")
 def _lanes(blk, kt, ct, md, c, nm, tol, max_iter):
     """The common case of a step for every lane at once, branch-free so that it vectorizes:
@@ -513,12 +524,7 @@ def _lanes(blk, kt, ct, md, c, nm, tol, max_iter):
     fail) are marked B_FALLBACK and left unchanged; :func:`newmark_block` redoes them."""
     nm = (nm[0], nm[1], nm[2], nm[3], nm[4], nm[5], nm[6], nm[7])
     for ln in range(LANES):
-        x = (blk[ln], blk[LANES + ln], blk[2 * LANES + ln], blk[3 * LANES + ln],
-             blk[4 * LANES + ln])
-        v = (blk[5 * LANES + ln], blk[6 * LANES + ln], blk[7 * LANES + ln],
-             blk[8 * LANES + ln], blk[9 * LANES + ln])
-        a = (blk[10 * LANES + ln], blk[11 * LANES + ln], blk[12 * LANES + ln],
-             blk[13 * LANES + ln], blk[14 * LANES + ln])
+        x, v, a = _lane_state(blk, ln)
         h1 = blk[B_H1 * LANES + ln]
         h2 = blk[B_H2 * LANES + ln]
         live = blk[B_LIVE * LANES + ln] > 0.0
@@ -575,12 +581,7 @@ def newmark_block(blk, kt, ct, md, c, nm, tol, max_iter):
             blk[B_FALLBACK * LANES + ln] = 1.0 if live else 0.0
     for ln in range(LANES):
         if blk[B_FALLBACK * LANES + ln] > 0.0:
-            x = (blk[ln], blk[LANES + ln], blk[2 * LANES + ln], blk[3 * LANES + ln],
-                 blk[4 * LANES + ln])
-            v = (blk[5 * LANES + ln], blk[6 * LANES + ln], blk[7 * LANES + ln],
-                 blk[8 * LANES + ln], blk[9 * LANES + ln])
-            a = (blk[10 * LANES + ln], blk[11 * LANES + ln], blk[12 * LANES + ln],
-                 blk[13 * LANES + ln], blk[14 * LANES + ln])
+            x, v, a = _lane_state(blk, ln)
             xn, vn, an, it, status = _newmark_one(
                 x, v, a, blk[B_H1 * LANES + ln], blk[B_H2 * LANES + ln],
                 blk[B_U1 * LANES + ln], blk[B_U2 * LANES + ln], kt, ct, md, c, nm, tol,
