@@ -42,6 +42,7 @@ from road_env.dynamics import (
     damping_matrix,
     effective_stiffness,
     entries,
+    kinematics,
     mass_matrix,
     model_constants,
     newmark_block,
@@ -389,18 +390,13 @@ def _wk_lanes(blk, sos):
 @njit(cache=True, error_model="numpy")
 def _reward_lanes(blk, c, inv_r2, inv_s1, inv_s2, f2max, bump_stop):
     """Accumulate the reward terms of the live lanes after a substep; bump-stop check."""
-    l1, l2, kw1, kw2 = c[0], c[1], c[8], c[9]
+    kw1, kw2 = c[8], c[9]
     for ln in range(LANES):
         live = blk[B_LIVE * LANES + ln] > 0.0
-        x1 = blk[(B_X + 1) * LANES + ln]
-        x2 = blk[(B_X + 2) * LANES + ln]
-        x3 = blk[(B_X + 3) * LANES + ln]
-        x4 = blk[(B_X + 4) * LANES + ln]
-        # Eq. 1-2 and the tyre deflections, as road_env.dynamics.deflections.
-        d1 = x1 - l1 * x2 - x3
-        d2 = x1 + l2 * x2 - x4
-        t1 = x3 - blk[B_H1 * LANES + ln]
-        t2 = x4 - blk[B_H2 * LANES + ln]
+        d1, d2, t1, t2 = kinematics(
+            blk[(B_X + 1) * LANES + ln], blk[(B_X + 2) * LANES + ln],
+            blk[(B_X + 3) * LANES + ln], blk[(B_X + 4) * LANES + ln],
+            blk[B_H1 * LANES + ln], blk[B_H2 * LANES + ln], c)
         # Dynamic tyre force (compression positive) over the static load, Eq. 6-7.
         _, _, w1, w2, _, _, _, _ = _force_terms(d1, d2, t1, t2, c)
         f1 = -(kw1 * t1 + w1) * inv_s1

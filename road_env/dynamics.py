@@ -46,6 +46,8 @@ __all__ = [
     "nonlinear_jacobian",
     "nonlinear_terms",
     "deflections",
+    "kinematics",
+    "model_constants",
     "input_force",
     "newmark_constants",
     "effective_stiffness",
@@ -226,10 +228,17 @@ def nonlinear_terms(d1, d2, t1, t2, p):
     return _force_terms(d1, d2, t1, t2, model_constants(p))
 
 
+@njit(inline="always")
+def kinematics(z_b, phi_b, z_w1, z_w2, h1, h2, c):
+    """Suspension deflections dl_i = z_bi - z_wi (Eq. 1-2) and tyre deflections z_wi - h_i;
+    c is :func:`model_constants`."""
+    return z_b - c[0] * phi_b - z_w1, z_b + c[1] * phi_b - z_w2, z_w1 - h1, z_w2 - h2
+
+
 @njit(cache=True)
 def deflections(x, h1, h2, p):
     """Suspension deflections dl_i = z_bi - z_wi (Eq. 1-2) and tyre deflections z_wi - h_i."""
-    return (x[1] - p[_L1] * x[2] - x[3], x[1] + p[_L2] * x[2] - x[4], x[3] - h1, x[4] - h2)
+    return kinematics(x[1], x[2], x[3], x[4], h1, h2, model_constants(p))
 
 
 def nonlinear_jacobian(x: np.ndarray, h: np.ndarray, params: VehicleParams) -> np.ndarray:
@@ -303,9 +312,8 @@ def _residual(kt, f, x, h1, h2, c):
     x0, x1, x2, x3, x4 = x
     l1 = c[0]
     l2 = c[1]
-    d1 = x1 - l1 * x2 - x3
-    d2 = x1 + l2 * x2 - x4
-    g1, g2, w1, w2, s1, s2, y1, y2 = _force_terms(d1, d2, x3 - h1, x4 - h2, c)
+    d1, d2, t1, t2 = kinematics(x1, x2, x3, x4, h1, h2, c)
+    g1, g2, w1, w2, s1, s2, y1, y2 = _force_terms(d1, d2, t1, t2, c)
     r0 = k00 * x0 + k01 * x1 + k02 * x2 + k03 * x3 + k04 * x4 - f[0]
     r1 = k01 * x0 + k11 * x1 + k12 * x2 + k13 * x3 + k14 * x4 + g1 + g2 - f[1]
     r2 = k02 * x0 + k12 * x1 + k22 * x2 + k23 * x3 + k24 * x4 - l1 * g1 + l2 * g2 - f[2]
