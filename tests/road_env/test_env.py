@@ -383,11 +383,13 @@ def test_actuator_limit_and_first_order_lag():
 def test_threaded_batch_kernel_matches_single_envs():
     from road_env.core import PARALLEL_MIN_ENVS
 
-    n = PARALLEL_MIN_ENVS  # large enough to be stepped in chunks by several threads
+    # Large enough to be stepped in chunks by several threads, and not a multiple of the
+    # SIMD block: chunks and blocks end with partly filled lanes.
+    n = PARALLEL_MIN_ENVS + 5
     kwargs = {"observation": "oracle", "road_class": "C"}
     venv = HalfCarVectorEnv(num_envs=n, **kwargs)
     vobs, _ = venv.reset(seed=5)
-    picks = (0, n // 3, n - 1)
+    picks = (0, n // 3, n // 2, n - 1)
     singles = {i: HalfCarEnv(**kwargs) for i in picks}
     for i, env in singles.items():
         env.reset(seed=5 + i)
