@@ -55,10 +55,18 @@ content above the 50 Hz Nyquist frequency, which the wheel acceleration carries
 correctly. Ordinary least squares then shrinks ``a_1`` (measured: half its value, band MAC
 0.5-0.8 at 25-30 m/s passive). The fit is therefore an **instrumental-variable** solve: the
 instrument for the wheel-acceleration column is the second difference (5-point stencil) of
-the wheel displacement band-passed to ``instrument_band`` (2-12 Hz), a signal that is
+the wheel displacement band-passed to ``instrument_band`` (6-12 Hz), a signal that is
 correlated with the true wheel acceleration around wheel hop but carries almost no aliased
 content (the wheel displacement falls off as ``1/f^2`` above hop) nor the accelerometer's
-noise. If the IV solution's residual exceeds ``iv_guard`` times the least-squares residual,
+noise. The band's lower edge matters: the wheel displacement is the body displacement
+(double-integrated body accelerations, whose noise grows as ``1/f^2`` downwards) minus the
+deflection, and that noise is also in the fit's left-hand side, so instrument content below
+wheel hop correlates with the equation error. With 2-12 Hz, skyhook feedback on smooth roads
+(little true wheel motion) missed the band-MAC target of 0.9 in 4 of the 300 cells of road
+seeds 1-3 (1 with the admissibility test below); with that test, lower edges of 4, 6 and
+8 Hz gave no miss (worst 0.949, 0.970, 0.921), and 6-14 Hz gave 9.
+
+If the IV solution's residual exceeds ``iv_guard`` times the least-squares residual,
 or if it breaks the sign structure of the wheel's equation of motion (``a_1 > 0``,
 ``a_2 < 0``, ``a_4 >= 0``) or puts ``a_1`` below the least-squares value (which errors in
 the wheel-acceleration regressor shrink: attenuation bias), the instrument is taken as weak
@@ -510,7 +518,7 @@ class OnlineRoadEstimator:
         P, the number of rear-preview columns returned by :meth:`update`.
     band : (float, float), default (0.5, 20.0)
         Pass band of the delay fit [Hz] (causal Butterworth, order 4 prototype).
-    instrument_band : (float, float), default (2.0, 12.0)
+    instrument_band : (float, float), default (6.0, 12.0)
         Band of the wheel displacement whose second difference instruments the wheel
         acceleration [Hz].
     refit_every : float, default 0.5
@@ -550,7 +558,7 @@ class OnlineRoadEstimator:
     def __init__(
         self, n_envs: int, sim_dt: float, control_dt: float, params: Any,
         preview_steps: int, *, band: tuple[float, float] = (0.5, 20.0),
-        instrument_band: tuple[float, float] = (2.0, 12.0), refit_every: float = 0.5,
+        instrument_band: tuple[float, float] = (6.0, 12.0), refit_every: float = 0.5,
         body_start: float = 2.0, settle: float = 2.0, warmup: float = 10.0,
         memory: float = 60.0, f_hp: float = 0.02, lead: int = 8, iv_guard: float = 10.0,
         min_speed: float = 2.0,

@@ -59,6 +59,7 @@ is cold.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -162,7 +163,7 @@ def run_episode(
     episode_seconds: float = 60.0,
     sensor_noise: float = 1.0,
     params: Any = None,
-    estimator: str = ESTIMATOR,
+    estimator: str | Callable[..., Any] = ESTIMATOR,
 ) -> dict[str, Any]:
     """Run one ``"ica"`` episode and record the true and estimated road every step.
 
@@ -182,8 +183,8 @@ def run_episode(
         The env's sensor-noise multiplier (1.0 = the issue's nominal noise).
     params : VehicleParams, optional
         Vehicle (the paper's by default).
-    estimator : str, default :data:`ESTIMATOR`
-        The env's ``estimator`` plug-in.
+    estimator : str or callable, default :data:`ESTIMATOR`
+        The env's ``estimator`` plug-in (a ``"module:attribute"`` string or a factory).
 
     Returns
     -------
@@ -269,6 +270,7 @@ def run(
     sensor_noise: float = 1.0,
     perturbed: bool = True,
     progress: Callable[[str], None] | None = None,
+    estimator_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Score every cell; the ``passive`` cells also with the perturbed vehicle.
 
@@ -293,6 +295,9 @@ def run(
         :func:`estimators.identification.perturbed_params`.
     progress : callable, optional
         Called with a one-line message after each cell.
+    estimator_options : dict, optional
+        Keyword arguments of :class:`estimators.online.OnlineRoadEstimator` other than its
+        defaults (e.g. ``{"instrument_band": (4.0, 12.0)}``).
 
     Returns
     -------
@@ -304,6 +309,11 @@ def run(
         ``seconds`` (total wall time).
     """
     start = time.perf_counter()
+    estimator: str | Callable[..., Any] = ESTIMATOR
+    if estimator_options:
+        from estimators.online import OnlineRoadEstimator
+
+        estimator = functools.partial(OnlineRoadEstimator, **estimator_options)
     runs = [("nominal", None, p) for p in policies]
     if perturbed and "passive" in policies:
         runs.append(("perturbed", perturbed_params(), "passive"))
@@ -312,7 +322,7 @@ def run(
         for cls in classes:
             for speed in speeds:
                 ep = run_episode(cls, speed, policy, seed, episode_seconds, sensor_noise,
-                                 params)
+                                 params, estimator)
                 cell: dict[str, Any] = {"car": car, "policy": policy, "class": cls,
                                         "speed": float(speed), "terminated": ep["terminated"],
                                         "error": ep["error"], "steps": len(ep["road"]),
@@ -329,6 +339,7 @@ def run(
                     progress(f"{car:9s} {policy:8s} {cls} {speed:4g} m/s: worse-wheel MAC "
                              f"{_fmt(cell['worse_mac'])} ({ep['seconds']:.1f} s)")
     return {"command": "python -m estimators.online_quality", "estimator": ESTIMATOR,
+            "estimator_options": dict(estimator_options or {}),
             "classes": classes, "speeds": [float(s) for s in speeds],
             "policies": list(policies), "seed": seed, "episode_seconds": episode_seconds,
             "score_seconds": score_seconds, "sensor_noise": sensor_noise, "band": list(BAND),
@@ -400,6 +411,16 @@ def _speeds(text: str) -> tuple[float, ...]:
     return speeds
 
 
+def _band(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be LO,HI in Hz, e.g. 6,12; got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise argparse.ArgumentTypeError(f"must be 0 < LO < HI, finite; got {text!r}")
+    return lo, hi
+
+
 def _policies(text: str) -> tuple[str, ...]:
     names = tuple(p.strip() for p in text.split(","))
     bad = [p for p in names if p not in POLICIES]
@@ -464,6 +485,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     help="scored tail [s] (40)")
     ap.add_argument("--sensor-noise", type=_non_negative, default=1.0,
                     help="sensor-noise multiplier, 1 = nominal (1.0)")
+    ap.add_argument("--instrument-band", type=_band, default=None, metavar="LO,HI",
+                    help="the estimator's instrument_band [Hz] (its default, 6,12)")
     args = ap.parse_args(argv)
     if args.score_seconds > args.episode_seconds:
         ap.error(f"--score-seconds ({args.score_seconds:g}) must not exceed "
@@ -471,9 +494,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if args.out.exists() and not args.out.is_dir():
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
     args.out.mkdir(parents=True, exist_ok=True)
+    options = {} if args.instrument_band is None else {"instrument_band": args.instrument_band}
     results = run(args.classes, args.speeds, args.policies, args.seed, args.episode_seconds,
                   args.score_seconds, args.sensor_noise,
-                  progress=lambda msg: print(msg, flush=True))
+                  progress=lambda msg: print(msg, flush=True), estimator_options=options)
     table = summarise(results)
     _write(args.out / "online_quality.json", json.dumps(results, indent=1) + "\n")
     _write(args.out / "online_quality.md", table + "\n")

@@ -73,6 +73,8 @@ def test_summary_marks_failed_cells():
     (["--episode-seconds", "nan"], "finite"),
     (["--episode-seconds", "20", "--score-seconds", "30"], "must not exceed"),
     (["--sensor-noise", "-1"], ">= 0"),
+    (["--instrument-band", "5"], "LO,HI"),
+    (["--instrument-band", "12,6"], "0 < LO < HI"),
 ])
 def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as err:
@@ -80,3 +82,15 @@ def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
     assert err.value.code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_estimator_options_reach_the_estimator(tmp_path):
+    """--instrument-band changes the estimate (and is recorded), the default does not."""
+    args = ["--classes", "A", "--speeds", "25", "--policies", "skyhook", "--episode-seconds",
+            "15", "--score-seconds", "5"]
+    default = main(["--out", str(tmp_path / "a"), *args])
+    same = main(["--out", str(tmp_path / "b"), *args, "--instrument-band", "6,12"])
+    other = main(["--out", str(tmp_path / "c"), *args, "--instrument-band", "2,12"])
+    assert tuple(other["estimator_options"]["instrument_band"]) == (2.0, 12.0)
+    assert default["cells"][0]["mac"] == same["cells"][0]["mac"]
+    assert default["cells"][0]["mac"] != other["cells"][0]["mac"]
