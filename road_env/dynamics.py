@@ -406,6 +406,12 @@ def _newton(kt, f, x, h1, h2, c, tol, max_iter):
 
 
 @njit(inline="always")
+def _input_force(h1, h2, u1, u2, c):
+    """F(h, u), the right-hand side of Eq. 9 with the actuator forces (as input_force)."""
+    return (0.0, u1 + u2, -c[0] * u1 + c[1] * u2, c[8] * h1 - u1, c[9] * h2 - u2)
+
+
+@njit(inline="always")
 def _newmark_rhs(x, v, a, h1, h2, u1, u2, nm, md, ct, c):
     """Fbar = F(h, u) + M (a0 X + a2 V + a3 A) + C (a1 X + a4 V + a5 A) (Eq. 12), and the
     predictor X + dt V + dt^2/2 A (constant acceleration over the step)."""
@@ -413,6 +419,7 @@ def _newmark_rhs(x, v, a, h1, h2, u1, u2, nm, md, ct, c):
     x0, x1, x2, x3, x4 = x
     v0, v1, v2, v3, v4 = v
     q0, q1, q2, q3, q4 = a
+    fi = _input_force(h1, h2, u1, u2, c)
     d0 = a1 * x0 + a4 * v0 + a5 * q0
     d1 = a1 * x1 + a4 * v1 + a5 * q1
     d2 = a1 * x2 + a4 * v2 + a5 * q2
@@ -421,13 +428,13 @@ def _newmark_rhs(x, v, a, h1, h2, u1, u2, nm, md, ct, c):
     f0 = (md[0] * (a0 * x0 + a2 * v0 + a3 * q0) + ct[0] * d0 + ct[1] * d1 + ct[2] * d2
           + ct[3] * d3 + ct[4] * d4)
     f1 = (md[1] * (a0 * x1 + a2 * v1 + a3 * q1) + ct[5] * d0 + ct[6] * d1 + ct[7] * d2
-          + ct[8] * d3 + ct[9] * d4 + (u1 + u2))
+          + ct[8] * d3 + ct[9] * d4 + fi[1])
     f2 = (md[2] * (a0 * x2 + a2 * v2 + a3 * q2) + ct[10] * d0 + ct[11] * d1 + ct[12] * d2
-          + ct[13] * d3 + ct[14] * d4 + (-c[0] * u1 + c[1] * u2))
+          + ct[13] * d3 + ct[14] * d4 + fi[2])
     f3 = (md[3] * (a0 * x3 + a2 * v3 + a3 * q3) + ct[15] * d0 + ct[16] * d1 + ct[17] * d2
-          + ct[18] * d3 + ct[19] * d4 + (c[8] * h1 - u1))
+          + ct[18] * d3 + ct[19] * d4 + fi[3])
     f4 = (md[4] * (a0 * x4 + a2 * v4 + a3 * q4) + ct[20] * d0 + ct[21] * d1 + ct[22] * d2
-          + ct[23] * d3 + ct[24] * d4 + (c[9] * h2 - u2))
+          + ct[23] * d3 + ct[24] * d4 + fi[4])
     hdt = 0.5 * dt * dt
     xp = (x0 + dt * v0 + hdt * q0, x1 + dt * v1 + hdt * q1, x2 + dt * v2 + hdt * q2,
           x3 + dt * v3 + hdt * q3, x4 + dt * v4 + hdt * q4)
@@ -606,7 +613,7 @@ def newmark_block(blk, kt, ct, md, c, nm, tol, max_iter):
 def _static_equilibrium_kernel(h1, h2, u1, u2, p, kmat, tol, max_iter, x):
     """Solve K X + F_NL(X, h) = F(h, u) for X by Newton; X starts as given. Returns status."""
     c = model_constants(p)
-    f = (0.0, u1 + u2, -c[0] * u1 + c[1] * u2, c[8] * h1 - u1, c[9] * h2 - u2)
+    f = _input_force(h1, h2, u1, u2, c)
     xn, _, status = _newton(upper(kmat), f, (x[0], x[1], x[2], x[3], x[4]), h1, h2, c, tol,
                             max_iter)
     for r in range(5):
