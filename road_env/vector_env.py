@@ -38,6 +38,11 @@ class HalfCarVectorEnv(VectorEnv):
     ``newton_iterations`` (N,), ``actuator_power`` (N,), and ``error`` (str, masked) where
     a sub-env terminated. With ``params_distribution``, ``reset`` returns ``params``
     ({field: (N,) array}), the vehicle of each sub-env's drive.
+
+    :meth:`plan_drives` gives sub-envs the settings of their next drive (a training loop
+    drawing road classes and speeds per sub-env), and can make the current episode the
+    last of its drive; :attr:`drive_started` marks the sub-envs whose last reset began a
+    new drive.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100,
@@ -90,6 +95,43 @@ class HalfCarVectorEnv(VectorEnv):
         self._drive_alive = np.zeros(num_envs, dtype=np.bool_)
         self._needs_reset = True
         self._settings = [self.core.check_options(None)] * num_envs
+        self._planned: list[dict[str, Any] | None] = [None] * num_envs
+        self._last_episode = np.zeros(num_envs, dtype=np.bool_)
+        self.drive_started = np.zeros(num_envs, dtype=np.bool_)
+        """(N,) bool: the sub-envs whose latest reset (or autoreset) began a new drive."""
+
+    def plan_drives(self, indices: Any, options: list[dict[str, Any]],
+                    last_episode: bool | list[bool] = False) -> None:
+        """Settings of the next new drive of the sub-envs ``indices``.
+
+        ``options[k]`` (reset options, validated now; a rejected call changes nothing)
+        applies to sub-env ``indices[k]`` when it next begins a drive: after a
+        termination, a road event, a ``reset()`` without options, or the end of an episode
+        marked ``last_episode`` (then the drive ends with that episode). A ``reset`` with
+        options uses those and keeps the plan for the drive after.
+        """
+        idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
+        if idx.size != len(options) or (idx.size and (idx.min() < 0
+                                                      or idx.max() >= self.num_envs)):
+            raise ValueError(f"indices must be {len(options)} sub-env indices in "
+                             f"[0, {self.num_envs}), one per options dict, got {indices!r}")
+        last = np.broadcast_to(np.asarray(last_episode, dtype=np.bool_), idx.shape)
+        settings = [self.core.check_options(dict(o)) for o in options]
+        for i, st, flag in zip(idx.tolist(), settings, last.tolist(), strict=True):
+            self._planned[i] = st
+            self._last_episode[i] = flag
+
+    @property
+    def drive_settings(self) -> list[dict[str, Any]]:
+        """Each sub-env's current drive settings (road class, speed, event, ...; copies)."""
+        return [dict(st) for st in self._settings]
+
+    def _settings_for(self, i: int, default: dict[str, Any]) -> dict[str, Any]:
+        """Sub-env i's settings for a new drive: its plan if it has one, else ``default``."""
+        planned = self._planned[i]
+        self._planned[i] = None
+        self._last_episode[i] = False
+        return default if planned is None else planned
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -108,11 +150,14 @@ class HalfCarVectorEnv(VectorEnv):
             # Sub-envs without a seed whose drive goes on begin their next episode in it.
             fresh = ~self._drive_alive | np.array([s is not None for s in seeds])
             fresh |= np.array([st["event"] != "none" for st in self._settings])
+            fresh |= self._last_episode
         for i in np.flatnonzero(fresh):
             if seeds[i] is not None or not self._seeded[i]:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
                 self._seeded[i] = True
-            self._settings[i] = settings
+            self._settings[i] = settings if options is not None else self._settings_for(
+                i, settings)
+        self.drive_started = fresh
         if fresh.any():
             idx = np.flatnonzero(fresh)
             self.core.reset(idx.tolist(), [self._rngs[i] for i in idx],
@@ -136,6 +181,7 @@ class HalfCarVectorEnv(VectorEnv):
         a = np.ascontiguousarray(check_action(actions, (self.num_envs, 2)))
         restart = self._autoreset
         active = ~restart
+        self.drive_started = np.zeros(self.num_envs, dtype=np.bool_)
         rewards = core.step(a, core.all_active if not restart.any() else active).copy()
         if restart.any():
             self._restart(restart)
@@ -189,12 +235,15 @@ class HalfCarVectorEnv(VectorEnv):
         event or ``continue_drive`` is off; a new drive keeps the settings of the last
         ``reset(options)``."""
         core = self.core
-        fresh = members & ~self._drive_alive
+        fresh = members & (~self._drive_alive | self._last_episode)
         if not self.config.continue_drive:
             fresh = members.copy()
         fresh |= members & np.array([st["event"] != "none" for st in self._settings])
+        self.drive_started = fresh
         if fresh.any():
             idx = np.flatnonzero(fresh)
+            for i in idx.tolist():
+                self._settings[i] = self._settings_for(i, self._settings[i])
             core.reset(idx.tolist(), [self._rngs[i] for i in idx],
                        [self._settings[i] for i in idx])
         if (members & ~fresh).any():

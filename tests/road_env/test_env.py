@@ -712,3 +712,29 @@ def test_the_docs_arguments_table_is_the_generated_one():
 
     docs = Path(__file__).resolve().parents[2] / "docs" / "environment.md"
     assert arguments_table() in docs.read_text()
+
+
+def test_planned_drives_match_single_envs_reset_with_those_options():
+    """plan_drives: sub-env i's next drive has its own options, as HalfCarEnv.reset(options)
+    would give; a marked last episode ends the drive; bad plans change nothing."""
+    kw = {"observation": "blind", "episode_seconds": 0.1, "warmup_seconds": 0.0}
+    venv = HalfCarVectorEnv(num_envs=2, **kw)
+    plans = [{"road_class": "D", "speed": 12.0}, {"road_class": "B", "speed": 27.0}]
+    venv.plan_drives([0, 1], plans)
+    obs, _ = venv.reset(seed=4)
+    assert venv.drive_started.all()
+    singles = [HalfCarEnv(**kw) for _ in range(2)]
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], env.reset(seed=4 + i, options=plans[i])[0])
+    later = {"road_class": "E", "speed": 15.0}
+    venv.plan_drives([1], [later], last_episode=True)
+    for _ in range(11):  # an episode, then the autoreset step: sub-env 1 begins a new drive
+        obs, *_ = venv.step(np.zeros((2, 2)))
+    assert venv.drive_started.tolist() == [False, True]
+    assert venv.drive_settings[1]["road_class"] == "E" and venv.drive_settings[0]["speed"] == 12
+    with pytest.raises(ValueError, match="road_class"):
+        venv.plan_drives([0], [{"road_class": "Z"}])
+    with pytest.raises(ValueError, match="indices must be"):
+        venv.plan_drives([5], [{}])
+    assert venv._planned == [None, None]
+    venv.close()
