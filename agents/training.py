@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,7 +50,12 @@ __all__ = [
     "parse_speeds",
     "parse_events",
     "resolve_estimator",
+    "RoadDraws",
+    "draws_generator",
+    "check_episodes_per_drive",
     "RandomRoadWrapper",
+    "road_reward_scale",
+    "RoadScaledReward",
     "FixedRoadsWrapper",
     "make_env",
     "env_kwargs_for",
@@ -206,28 +212,49 @@ def vehicle_params(name: str) -> Any:
 
 
 # ---------------------------------------------------------------------- wrappers
-class RandomRoadWrapper(gym.Wrapper):
-    """Draw road class, speed and event for every episode (training roads).
+@dataclass(frozen=True)
+class RoadDraws:
+    """The training roads' distribution: what a new drive draws.
 
-    Each ``reset`` draws the class uniformly from ``classes``, the speed from ``speeds``
-    (uniformly from the list, or uniformly in ``[lo, hi]`` for ``speed_kind="uniform"``),
-    and the event from ``events``, with the event time uniform in [1, 8] s; the draws
-    come from a generator seeded by the reset seed (``SeedSequence([seed, 3])``), so they are
-    reproducible and independent of the road.
+    The class uniformly from ``classes``, the speed from ``speeds`` (uniformly from the
+    list, or uniformly in ``[lo, hi]`` for ``speed_kind="uniform"``), the event from
+    ``events``, with the event time uniform in [1, 8] s.
     """
 
-    def __init__(self, env: gym.Env, classes: Sequence[str], speed_kind: str,
-                 speeds: Sequence[float], events: Sequence[str], seed: int = 0) -> None:
-        super().__init__(env)
-        self.classes = list(classes)
-        self.speed_kind = speed_kind
-        self.speeds = [float(s) for s in speeds]
-        self.events = list(events)
-        self._rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
+    classes: tuple[str, ...] = ("A",)
+    speed_kind: str = "list"
+    speeds: tuple[float, ...] = (20.0,)
+    events: tuple[str, ...] = ("none",)
 
-    def draw(self) -> dict[str, Any]:
-        """Options of the next episode."""
-        rng = self._rng
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "classes", tuple(parse_road_classes(list(self.classes))))
+        kind, speeds = parse_speeds(
+            ":".join(map(str, self.speeds)) if self.speed_kind == "uniform" else
+            ",".join(map(str, self.speeds)))
+        if kind != self.speed_kind:
+            raise ValueError(f"speed_kind must be 'list' or 'uniform' (two speeds), got "
+                             f"{self.speed_kind!r} with speeds {self.speeds!r}")
+        object.__setattr__(self, "speeds", tuple(speeds))
+        object.__setattr__(self, "events", tuple(parse_events(list(self.events))))
+
+    @classmethod
+    def parse(cls, classes: str | Sequence[str] = "A", speeds: str | Sequence[float] = "20",
+              events: str | Sequence[str] = "none") -> RoadDraws:
+        """From train.py's strings: ``"A,C,E"``, ``"10:30"`` (uniform) or ``"10,20"``,
+        ``"none,bump"`` (or lists); ValueError naming a bad value."""
+        kind, values = parse_speeds(speeds)
+        return cls(tuple(parse_road_classes(classes)), kind, tuple(values),
+                   tuple(parse_events(events)))
+
+    def as_record(self) -> dict[str, str]:
+        """The strings :meth:`parse` takes."""
+        sep = ":" if self.speed_kind == "uniform" else ","
+        return {"classes": ",".join(self.classes),
+                "speeds": sep.join(repr(float(v)) for v in self.speeds),
+                "events": ",".join(self.events)}
+
+    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
+        """Reset options of one drive, from ``rng``."""
         cls = self.classes[int(rng.integers(len(self.classes)))]
         if self.speed_kind == "uniform":
             speed = float(rng.uniform(self.speeds[0], self.speeds[1]))
@@ -239,13 +266,105 @@ class RandomRoadWrapper(gym.Wrapper):
             options["event_time"] = float(rng.uniform(1.0, 8.0))
         return options
 
+
+def draws_generator(seed: int) -> np.random.Generator:
+    """The generator of a sub-env's road draws, from its reset seed: independent of the
+    road, which the env draws from the seed itself."""
+    return np.random.default_rng(np.random.SeedSequence([seed, 3]))
+
+
+def check_episodes_per_drive(value: object) -> int:
+    """``value`` as a positive int; ValueError naming ``episodes_per_drive``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"episodes_per_drive must be an int >= 1, got {value!r}")
+    return int(value)
+
+
+class RandomRoadWrapper(gym.Wrapper):
+    """Training roads: every drive draws its road class, speed and event
+    (:class:`RoadDraws` of ``classes``, ``speeds`` and ``events``, in :meth:`RoadDraws.parse`'s
+    form).
+
+    A drive lasts ``episodes_per_drive`` episodes (the env continues the car and its
+    road between them, without a new warm-up), fewer if an episode terminates or the
+    drive has a road event (a drive with an event is one episode). The draws come from
+    :func:`draws_generator` of the reset seed; each drive draws the settings of the next
+    one when it starts, the order :class:`agents.vec_env.HalfCarVecEnv` follows, so that
+    its sub-env i equals this wrapper seeded ``seed + i``.
+    """
+
+    def __init__(self, env: gym.Env, classes: str | Sequence[str] = "A",
+                 speeds: str | Sequence[float] = "20", events: str | Sequence[str] = "none",
+                 episodes_per_drive: int = 1, seed: int = 0) -> None:
+        super().__init__(env)
+        self.roads = RoadDraws.parse(classes, speeds, events)
+        self.episodes_per_drive = check_episodes_per_drive(episodes_per_drive)
+        self._rng = draws_generator(seed)
+        self._current: dict[str, Any] | None = None
+        self._next: dict[str, Any] | None = None
+        self._episodes = 0
+        self._terminated = False
+
+    def draw(self) -> dict[str, Any]:
+        """Options of the next drive (advances the draws)."""
+        return self.roads.draw(self._rng)
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is not None:
-            self._rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
-        drawn = self.draw()
+            self._rng = draws_generator(seed)
+        new_drive = (seed is not None or self._current is None or self._terminated
+                     or options is not None or self._episodes >= self.episodes_per_drive
+                     or self._current["event"] != "none")
+        self._terminated = False
+        if not new_drive:
+            self._episodes += 1
+            return self.env.reset()
+        if seed is not None or self._current is None:
+            self._current = self.draw()
+        else:
+            self._current = self._next
+        self._next = self.draw()
+        self._episodes = 1
+        drawn = dict(self._current)
         if options:
             drawn.update(options)
         return self.env.reset(seed=seed, options=drawn)
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._terminated = bool(terminated)
+        return obs, reward, terminated, truncated, info
+
+
+def road_reward_scale(road_class: str, speed: float) -> float:
+    """``Gd(n0) v`` of a road over that of class C at 20 m/s.
+
+    The squared responses of a linear car to an ISO 8608 road (seat acceleration,
+    deflection, tyre force: every term of the reward) are proportional to the road's
+    velocity PSD, ``(2 pi n0)^2 Gd(n0) v``; dividing the reward by this ratio puts drives
+    of classes A to E (a factor 256 in ``Gd``) and of 10 to 30 m/s on one scale.
+    """
+    return ROAD_CLASSES[road_class] / ROAD_CLASSES["C"] * float(speed) / 20.0
+
+
+class RoadScaledReward(gym.Wrapper):
+    """Training reward over :func:`road_reward_scale` of the drive's road (a training
+    choice: evaluation always scores the environment's own reward). ``info`` keeps the
+    environment's reward as ``reward_unscaled``."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._scale = 1.0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._scale = road_reward_scale(info["road_class"], info["speed"])
+        return obs, info
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info["reward_unscaled"] = reward
+        return obs, reward / self._scale, terminated, truncated, info
 
 
 class FixedRoadsWrapper(gym.Wrapper):
@@ -274,48 +393,60 @@ def env_kwargs_for(observation: str, episode_seconds: float = 10.0,
 
 
 def make_env(env_kwargs: dict[str, Any], *, roads: Sequence[tuple[int, dict]] | None = None,
-             classes: Sequence[str] = ("A",), speed_kind: str = "list",
-             speeds: Sequence[float] = (20.0,), events: Sequence[str] = ("none",),
-             seed: int = 0, monitor: bool = True) -> Callable[[], gym.Env]:
+             draws: RoadDraws | None = None, episodes_per_drive: int = 1, seed: int = 0,
+             monitor: bool = True, scaled_reward: bool = False) -> Callable[[], gym.Env]:
     """A picklable factory of one wrapped env (for SB3's DummyVecEnv/SubprocVecEnv).
 
-    ``roads`` given: :class:`FixedRoadsWrapper` (validation); otherwise
-    :class:`RandomRoadWrapper` (training). Wrapped in SB3's ``Monitor`` when ``monitor``.
+    ``roads`` (fixed ``(seed, options)`` roads) given: :class:`FixedRoadsWrapper`
+    (validation); otherwise :class:`RandomRoadWrapper` over ``draws`` (training).
+    With ``scaled_reward``, :class:`RoadScaledReward` wraps the training env above SB3's
+    ``Monitor`` (which records the environment's reward) and the validation env below it
+    (validation scores the training reward). ``monitor``: wrap in ``Monitor``.
     """
     return _EnvFactory(dict(env_kwargs), None if roads is None else list(roads),
-                       list(classes), speed_kind, list(speeds), list(events), seed, monitor)
+                       draws or RoadDraws(), check_episodes_per_drive(episodes_per_drive),
+                       seed, monitor, scaled_reward)
 
 
 class _EnvFactory:
-    def __init__(self, env_kwargs, roads, classes, speed_kind, speeds, events, seed, monitor):
-        self.args = (env_kwargs, roads, classes, speed_kind, speeds, events, seed, monitor)
+    def __init__(self, env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled):
+        self.args = (env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled)
 
     def __call__(self) -> gym.Env:
         import road_env  # noqa: F401  (registers the env in a subprocess)
 
-        env_kwargs, roads, classes, speed_kind, speeds, events, seed, monitor = self.args
-        kwargs = dict(env_kwargs)
-        steps = round(kwargs.get("episode_seconds", 10.0) / kwargs.get("control_dt", 0.01))
-        env = gym.make("road_env/HalfCar-v0", max_episode_steps=steps, **kwargs)
+        env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled = self.args
+        env = gym.make("road_env/HalfCar-v0", **env_kwargs)
         if roads is not None:
             env = FixedRoadsWrapper(env, roads)
+            # validation scores the training reward: scaled inside the Monitor
+            env = RoadScaledReward(env) if scaled else env
         else:
-            env = RandomRoadWrapper(env, classes, speed_kind, speeds, events, seed=seed)
+            env = RandomRoadWrapper(env, **draws.as_record(),
+                                    episodes_per_drive=episodes_per_drive, seed=seed)
         if monitor:
             from stable_baselines3.common.monitor import Monitor
 
             env = Monitor(env)
+        if scaled and roads is None:
+            env = RoadScaledReward(env)
         return env
 
 
 # ---------------------------------------------------------------------- agents on disk
+_NORMALISATION = {"model.zip": "vecnormalize.pkl", "best_model.zip": "best_vecnormalize.pkl",
+                  "final_model.zip": "final_vecnormalize.pkl"}
+"""The observation normalisation (SB3 VecNormalize statistics) written beside each model."""
+
+
 class TrainedAgent:
     """A trained SB3 agent loaded from its directory, with the controllers' interface.
 
     The directory holds ``model.zip`` (or ``best_model.zip``) and ``config.json`` written
-    by ``train.py``; ``observation`` and ``preview_steps`` come from the config, and
-    ``predict`` rejects an observation of another length with a ValueError; ``actuation``
-    is the environment's it was trained on.
+    by ``train.py``, and the observation normalisation the model acts on
+    (``vecnormalize.pkl`` beside ``model.zip``) when its recipe normalises; ``observation``
+    and ``preview_steps`` come from the config, and ``predict`` rejects an observation of
+    another length with a ValueError; ``actuation`` is the environment's it was trained on.
     """
 
     def __init__(self, path: str | Path, model_file: str | None = None) -> None:
@@ -341,6 +472,14 @@ class TrainedAgent:
 
         cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[self.config["algo"]]
         self.model = cls.load(self.model_path, device="cpu")
+        stats = self.model_path.with_name(_NORMALISATION.get(self.model_path.name, ""))
+        self.normalisation = None
+        if stats.name and stats.is_file():
+            import pickle
+
+            with open(stats, "rb") as fh:
+                self.normalisation = pickle.load(fh)
+            self.normalisation.training = False
 
     def predict(self, observation: np.ndarray, state: Any = None,
                 episode_start: np.ndarray | None = None,
@@ -351,6 +490,8 @@ class TrainedAgent:
             raise ValueError(
                 f"agent {self.name!r} was trained on the {self.observation!r} observation of "
                 f"length {self.obs_dim}; got shape {obs.shape}")
+        if self.normalisation is not None:
+            obs = self.normalisation.normalize_obs(obs.astype(np.float32))
         return self.model.predict(obs, state=state, episode_start=episode_start,
                                   deterministic=deterministic)
 

@@ -8,6 +8,11 @@ limit). :class:`HalfCarVecEnv` runs :class:`road_env.vector_env.HalfCarVectorEnv
 ``autoreset_mode=SAME_STEP`` and speaks that API, so that it equals SB3's ``DummyVecEnv`` of
 single ``HalfCarEnv`` s (seeded ``seed + i``) step for step, episode ends included, at the
 speed of the batch. ``VecMonitor`` records its episodes.
+
+With ``draws`` (:class:`agents.training.RoadDraws`), every sub-env draws the road class,
+speed and event of each of its drives, ``episodes_per_drive`` episodes long, as
+:class:`agents.training.RandomRoadWrapper` does: sub-env i equals that wrapper around a
+single env seeded ``seed + i``.
 """
 
 from __future__ import annotations
@@ -17,12 +22,18 @@ from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvWrapper
 
+from agents.training import (
+    RoadDraws,
+    check_episodes_per_drive,
+    draws_generator,
+    road_reward_scale,
+)
 from road_env.reward import REWARD_TERMS
 from road_env.vector_env import HalfCarVectorEnv
 
-__all__ = ["HalfCarVecEnv"]
+__all__ = ["HalfCarVecEnv", "VecRoadScaledReward"]
 
 
 class HalfCarVecEnv(VecEnv):
@@ -32,6 +43,13 @@ class HalfCarVecEnv(VecEnv):
     ----------
     num_envs : int
         Batch size.
+    draws : agents.training.RoadDraws, optional
+        Training roads drawn per drive and sub-env; None: every drive has the reset options.
+    episodes_per_drive : int, default 1
+        Episodes of a drive with ``draws`` (fewer after a termination or a road event).
+    roads : list of (seed, options), optional
+        Fixed roads, one per sub-env: every ``reset`` begins them again (validation, as
+        :class:`agents.training.FixedRoadsWrapper`).
     **env_kwargs
         Keyword arguments of :class:`road_env.half_car_env.HalfCarEnv`.
 
@@ -41,21 +59,61 @@ class HalfCarVecEnv(VecEnv):
     ``s + i``; ``set_options(...)`` sets its reset options.
     """
 
-    def __init__(self, num_envs: int, **env_kwargs: Any) -> None:
+    def __init__(self, num_envs: int, draws: RoadDraws | None = None,
+                 episodes_per_drive: int = 1,
+                 roads: Sequence[tuple[int, dict[str, Any]]] | None = None,
+                 **env_kwargs: Any) -> None:
+        if roads is not None and (draws is not None or len(roads) != num_envs):
+            raise ValueError(f"roads must be {num_envs} (seed, options) pairs, without draws, "
+                             f"got {len(roads)} roads and draws={draws!r}")
+        self.roads = None if roads is None else [(int(s), dict(o)) for s, o in roads]
+        self.draws = draws
+        self.episodes_per_drive = check_episodes_per_drive(episodes_per_drive)
         self.venv = HalfCarVectorEnv(num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
                                      **env_kwargs)
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None
+        self._rngs = [draws_generator(i) for i in range(num_envs)]
+        self._episodes = np.zeros(num_envs, dtype=np.int64)
+        self._started = np.zeros(num_envs, dtype=np.bool_)
+        self._next: list[dict[str, Any] | None] = [None] * num_envs
 
     def reset(self) -> np.ndarray:
         seeds = [s if s is None else int(s) for s in self._seeds]
         options = self._options[0] if self._options and self._options[0] else None
+        if self.roads is not None:
+            seeds = [s for s, _ in self.roads]
+            self.venv.plan_drives(np.arange(self.num_envs), [o for _, o in self.roads])
+        if self.draws is not None and options is None:
+            # A seeded or first reset begins a drive of the sub-env's own draws.
+            first = [i for i, s in enumerate(seeds) if s is not None or not self._started[i]]
+            for i in first:
+                if seeds[i] is not None:
+                    self._rngs[i] = draws_generator(seeds[i])
+            self.venv.plan_drives(first, [self.draws.draw(self._rngs[i]) for i in first])
         obs, _ = self.venv.reset(seed=None if all(s is None for s in seeds) else seeds,
                                  options=options)
+        self._started[:] = True
+        if self.draws is not None:
+            self._count_episodes(np.ones(self.num_envs, dtype=np.bool_))
         self._reset_seeds()
         self._reset_options()
         return obs
+
+    def _count_episodes(self, began: np.ndarray) -> None:
+        """Book the episodes that sub-envs ``began`` (bool mask) just began: a new drive
+        draws the one after it; the last episode of a drive is marked."""
+        new = began & self.venv.drive_started
+        for i in np.flatnonzero(new).tolist():
+            self._next[i] = self.draws.draw(self._rngs[i])
+        self._episodes[new] = 1
+        self._episodes[began & ~new] += 1
+        idx = np.flatnonzero(began)
+        if idx.size:
+            self.venv.plan_drives(idx, [self._next[i] for i in idx.tolist()],
+                                  last_episode=(self._episodes[idx]
+                                                >= self.episodes_per_drive).tolist())
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -73,6 +131,8 @@ class HalfCarVecEnv(VecEnv):
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             if terminated[i]:
                 infos[i]["error"] = info["error"][i]
+        if self.draws is not None and dones.any():
+            self._count_episodes(dones)
         return obs, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
@@ -101,3 +161,26 @@ class HalfCarVecEnv(VecEnv):
         if isinstance(indices, int):
             return [indices]
         return list(indices)
+
+
+class VecRoadScaledReward(VecEnvWrapper):
+    """:class:`agents.training.RoadScaledReward` for a :class:`HalfCarVecEnv` (anywhere
+    below this wrapper): each sub-env's reward over the scale of its drive's road, read
+    before the step (a drive that ends in the step is scaled by its own road)."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv)
+        if not isinstance(venv.unwrapped, HalfCarVecEnv):
+            raise TypeError(f"VecRoadScaledReward needs a HalfCarVecEnv below it, got "
+                            f"{type(venv.unwrapped).__name__}")
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        settings = self.venv.unwrapped.venv.drive_settings
+        scale = np.array([road_reward_scale(st["road_class"], st["speed"]) for st in settings])
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for info, r in zip(infos, rewards.tolist(), strict=True):
+            info["reward_unscaled"] = r
+        return obs, (rewards / scale).astype(np.float32), dones, infos
