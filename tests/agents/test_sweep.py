@@ -333,12 +333,14 @@ def test_expand_sweeps_lists_finished_runs_only(tmp_path):
 def test_train_config_from_options_and_vehicle():
     import train
 
-    cfg = train.config_from_options({"vehicle": "typical_passenger_car", "seed": 3})
+    cfg = train.config_from_options({"vehicle": "typical_passenger_car", "seed": 3,
+                                     "n_envs": 2})
     assert cfg["vehicle"] == "typical_passenger_car" and cfg["seed"] == 3
-    venv, eval_env = train._build_envs({**cfg, "eval_episodes": 1}, seed_offset=0)
+    cfg = {**cfg, "eval_episodes": 1}
+    venv, eval_env = train._build_envs(cfg, train.recipe_of(cfg), seed_offset=0)
     try:
-        assert venv.envs[0].unwrapped.config.params.b_b1 == 1500.0
-        assert eval_env.envs[0].unwrapped.config.params.b_b1 == 1500.0
+        assert venv.unwrapped.venv.config.params.b_b1 == 1500.0
+        assert eval_env.unwrapped.venv.config.params.b_b1 == 1500.0
     finally:
         venv.close()
         eval_env.close()

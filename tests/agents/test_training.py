@@ -23,10 +23,10 @@ from agents.training import (
 
 ROOT = Path(train.__file__).resolve().parent
 FAST = ["--episode-seconds", "1", "--eval-freq", "150", "--eval-episodes", "1",
-        "--final-eval-episodes", "0", "--no-progress", "--net-arch", "16,16"]
-ALGO_KW = {"sac": '{"learning_starts": 50, "batch_size": 32}',
-           "td3": '{"learning_starts": 50, "batch_size": 32}',
-           "ppo": '{"n_steps": 100, "batch_size": 50, "n_epochs": 1}'}
+        "--final-eval-episodes", "0", "--no-progress", "--net-arch", "16,16", "--n-envs", "2"]
+ALGO_KW = {"sac": '{"learning_starts": 50, "batch_size": 32, "buffer_size": 2000}',
+           "td3": '{"learning_starts": 50, "batch_size": 32, "buffer_size": 2000}',
+           "ppo": '{"n_steps": 50, "batch_size": 50, "n_epochs": 1}'}
 
 
 def test_seed_ranges_are_disjoint():
@@ -72,7 +72,7 @@ def test_same_seed_same_results(tmp_path):
     runs = []
     for i in range(2):
         out = tmp_path / f"r{i}"
-        train.main(["--timesteps", "200", "--out", str(out), "--seed", "7",
+        train.main(["--algo", "sac", "--timesteps", "200", "--out", str(out), "--seed", "7",
                     "--algo-kwargs", ALGO_KW["sac"], *FAST])
         runs.append(_params(out / "final_model.zip"))
     np.testing.assert_array_equal(runs[0], runs[1])
@@ -80,8 +80,8 @@ def test_same_seed_same_results(tmp_path):
 
 def test_resume_continues_step_count_and_buffer(tmp_path):
     out = tmp_path / "run"
-    base = ["--timesteps", "200", "--out", str(out), "--checkpoint-freq", "100",
-            "--algo-kwargs", ALGO_KW["sac"], *FAST]
+    base = ["--algo", "sac", "--timesteps", "200", "--out", str(out), "--checkpoint-freq",
+            "100", "--algo-kwargs", ALGO_KW["sac"], *FAST]
     train.main(base)
     steps, ckpt = train.latest_checkpoint(out)
     assert steps == 200
@@ -97,8 +97,9 @@ def test_resume_continues_step_count_and_buffer(tmp_path):
 
 def test_kill_and_resume(tmp_path):
     out = tmp_path / "killed"
-    cmd = [sys.executable, str(ROOT / "train.py"), "--timesteps", "2000", "--out", str(out),
-           "--checkpoint-freq", "100", "--algo-kwargs", ALGO_KW["sac"], *FAST]
+    cmd = [sys.executable, str(ROOT / "train.py"), "--algo", "sac", "--timesteps", "2000",
+           "--out", str(out), "--checkpoint-freq", "100", "--algo-kwargs", ALGO_KW["sac"],
+           *FAST]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.time() + 60
@@ -148,7 +149,8 @@ def test_resume_without_checkpoint(tmp_path, capsys):
 
 def test_final_evaluation_and_overwrite(tmp_path, capsys):
     out = tmp_path / "fe"
-    argv = ["--timesteps", "150", "--out", str(out), "--algo-kwargs", ALGO_KW["sac"], *FAST]
+    argv = ["--algo", "sac", "--timesteps", "150", "--out", str(out), "--algo-kwargs",
+            ALGO_KW["sac"], *FAST]
     argv[argv.index("--final-eval-episodes") + 1] = "1"
     assert train.main([*argv, "--no-compare"]) == 0
     assert "this run (sac-blind)" in capsys.readouterr().out

@@ -1,0 +1,28 @@
+# PPO recipe for road_env/HalfCar-v0 (rl-zoo3's hyperparameter format).
+# train.py reads it (python train.py --algo ppo), and so does rl-zoo3:
+#   python -m rl_zoo3.train --algo ppo --env road_env/HalfCar-v0 --gym-packages road_env \
+#       --conf-file hyperparams/ppo.yml
+# How it was found, and what each setting is for: docs/training.md.
+road_env/HalfCar-v0:
+  n_envs: 64
+  n_timesteps: !!float 3e6
+  policy: MlpPolicy
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
+  env_wrapper:
+    - agents.training.RandomRoadWrapper:
+        classes: A,B,C,D,E
+        speeds: "10:30"
+        events: none,bump,pothole
+        episodes_per_drive: 6
+    - agents.training.RoadScaledReward
+  n_steps: 256
+  batch_size: 4096
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.98
+  learning_rate: !!float 1e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: -1
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=[64, 64], squash_output=True)"

@@ -1,0 +1,28 @@
+# TD3 recipe for road_env/HalfCar-v0 (rl-zoo3's hyperparameter format).
+# train.py reads it (python train.py --algo td3), and so does rl-zoo3:
+#   python -m rl_zoo3.train --algo td3 --env road_env/HalfCar-v0 --gym-packages road_env \
+#       --conf-file hyperparams/td3.yml
+# How it was found, and what each setting is for: docs/training.md.
+road_env/HalfCar-v0:
+  n_envs: 16
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  env_wrapper:
+    - agents.training.RandomRoadWrapper:
+        classes: A,B,C,D,E
+        speeds: "10:30"
+        events: none,bump,pothole
+        episodes_per_drive: 6
+    - agents.training.RoadScaledReward
+  buffer_size: 1000000
+  learning_starts: 10000
+  batch_size: 256
+  gamma: 0.995
+  tau: 0.005
+  learning_rate: !!float 1e-3
+  train_freq: 1
+  gradient_steps: 4
+  noise_type: normal
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[256, 256])"

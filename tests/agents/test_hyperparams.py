@@ -1,0 +1,94 @@
+"""Training recipes in rl-zoo3's format: the shipped files, bad input, rl-zoo3 itself."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import train
+from agents.hyperparams import ENV_ID, load_recipe, parse_recipe
+
+ROOT = Path(train.__file__).resolve().parent
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_shipped_recipes_parse_and_build_their_model(algo):
+    recipe = load_recipe(ROOT / "hyperparams" / f"{algo}.yml", algo)
+    assert recipe.n_envs >= 1 and recipe.n_timesteps >= 1
+    assert recipe.wrapper_kwargs("agents.training.RandomRoadWrapper")["classes"]
+    from agents.vec_env import HalfCarVecEnv
+
+    venv = HalfCarVecEnv(recipe.n_envs, observation="blind", episode_seconds=0.1)
+    kwargs = recipe.model_kwargs()
+    if algo != "ppo":
+        kwargs["buffer_size"] = 100
+    model = train.builder_of(recipe)(recipe.policy, venv, device="cpu", **kwargs)
+    assert model.gamma == recipe.algo_kwargs["gamma"]
+    venv.close()
+
+
+@pytest.mark.parametrize("entry, message", [
+    ({"n_stepz": 5}, "ppo.yml[road_env/HalfCar-v0]: n_stepz: unknown key for ppo; allowed:"),
+    ({"n_steps": "many"}, "n_steps must be int, got 'many'"),
+    ({"gamma": 1.5}, "gamma = 1.5 is out of range; allowed: (0.0, 1.0]"),
+    ({"learning_rate": -1e-3}, "learning_rate = -0.001 is out of range"),
+    ({"learning_rate": "fast"}, "a number or 'lin_<number>'"),
+    ({"n_envs": 0}, "n_envs must be an int >= 1, got 0"),
+    ({"n_timesteps": 2.5}, "n_timesteps must be a whole number >= 1"),
+    ({"policy": "CnnPolicy"}, "allowed: ['MlpPolicy']"),
+    ({"normalize": "{'norm_obz': True}"}, "normalize: unknown key 'norm_obz'"),
+    ({"policy_kwargs": "dict(net_arch=[64, -1])"}, "net_arch must hold ints >= 1"),
+    ({"policy_kwargs": "dict(depth=3)"}, "policy_kwargs: unknown key 'depth'"),
+    ({"policy_kwargs": "dict(activation_fn=nn.Softmax)"}, "nn.Softmax is not allowed"),
+    ({"policy_kwargs": "__import__('os')"}, "only literals, dict(...) and nn.<Activation>"),
+    ({"env_wrapper": ["gymnasium.wrappers.ClipAction"]}, "is not allowed; allowed:"),
+    ({"use_sde": "yes"}, "use_sde must be bool, got 'yes'"),
+])
+def test_bad_recipe_entries_are_named(entry, message):
+    with pytest.raises(ValueError) as exc:
+        parse_recipe("ppo", entry, source=f"ppo.yml[{ENV_ID}]")
+    assert message in str(exc.value)
+
+
+def test_sac_specific_values():
+    assert parse_recipe("sac", {"train_freq": [1, "episode"]}).algo_kwargs["train_freq"] == (
+        1, "episode")
+    for bad in ({"train_freq": 0}, {"gradient_steps": 0}, {"tau": 0.0}, {"ent_coef": "x"}):
+        with pytest.raises(ValueError):
+            parse_recipe("sac", bad)
+    assert parse_recipe("ppo", {"learning_rate": "lin_3e-4"}).model_kwargs()[
+        "learning_rate"](0.5) == pytest.approx(1.5e-4)
+
+
+def test_train_rejects_a_bad_recipe_before_any_run(tmp_path, capsys):
+    bad = tmp_path / "bad.yml"
+    bad.write_text(f"{ENV_ID}:\n  n_steps: 64\n  gamma: 2.0\n")
+    with pytest.raises(SystemExit) as exc:
+        train.main(["--hyperparams", str(bad), "--out", str(tmp_path / "run")])
+    assert exc.value.code == 2
+    assert "bad.yml[road_env/HalfCar-v0]: gamma = 2.0 is out of range" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+    with pytest.raises(SystemExit):
+        train.main(["--algo-kwargs", '{"clip_range": "wide"}', "--out", str(tmp_path / "r")])
+    assert "clip_range must be float, got 'wide'" in capsys.readouterr().err
+    (tmp_path / "other.yml").write_text("CartPole-v1:\n  n_envs: 1\n")
+    with pytest.raises(SystemExit):
+        train.main(["--hyperparams", str(tmp_path / "other.yml"), "--out", str(tmp_path / "r")])
+    assert "has no entry 'road_env/HalfCar-v0'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_rl_zoo3_trains_from_the_shipped_recipe(tmp_path):
+    """rl-zoo3 reads hyperparams/ppo.yml as it is (the recipe's wrappers included)."""
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID,
+           "--gym-packages", "road_env", "--conf-file", str(ROOT / "hyperparams" / "ppo.yml"),
+           "-n", "1024", "--eval-freq", "-1", "--log-folder", str(tmp_path),
+           "--hyperparams", "n_envs:2", "n_steps:256", "batch_size:256"]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    runs = list((tmp_path / "ppo").glob("road_env-HalfCar-v0_*"))
+    assert runs and (runs[0] / "road_env-HalfCar-v0.zip").exists()
+    assert (runs[0] / "road_env-HalfCar-v0" / "vecnormalize.pkl").exists()
