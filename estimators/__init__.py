@@ -9,12 +9,13 @@
   :meth:`road_env.SimulationResult.sensors`; its case helpers (``simulate_case``,
   ``perturbed_params``) import :mod:`road_env` to simulate the car.
   :mod:`~estimators.online` (:class:`OnlineRoadEstimator`, registered as
-  ``"wheel_eom_delay"``) is the causal estimator plugged into the
-  environment's ``"ica"`` observation: the wheel's equation of motion inverted, with the
+  ``"wheel_eom_delay"``) is the causal estimator of the environment's
+  ``"estimated"`` observation by default: the wheel's equation of motion inverted, with the
   wheelbase delay estimated online; :mod:`~estimators.paper_ica`
   (:class:`PaperICAEstimator`, ``"paper_ica"``) is the paper's RobustICA as a streaming
-  estimator. Both follow the sensor layout of :mod:`road_env.simulation`. The names are the
-  ``road_env.estimators`` entry points of ``pyproject.toml``.
+  estimator, the one of ``observation="ica"``. Both follow the sensor layout of
+  :mod:`road_env.simulation`. The names are the ``road_env.estimators`` entry points of
+  ``pyproject.toml``.
 
 Nothing here imports :mod:`agents` or the experiment commands (``experiments/``).
 """

@@ -1,10 +1,12 @@
-r"""Online, batched, blind road estimator for the environment's ``"ica"`` observation.
+r"""Online, batched, blind road estimator, the default of the environment's ``"estimated"``
+observation.
 
 :class:`OnlineRoadEstimator` is the causal, streaming form of the blind ``"delay"`` method of
 :mod:`estimators.identification`, extended for 100 Hz samples and active control. It
 implements :class:`road_env.estimator.RoadEstimator`; the class itself is the factory
-(``HalfCarEnv(observation="ica", estimator=OnlineRoadEstimator)``; use ``functools.partial``
-to change its options). Everything per sample runs in one compiled kernel over the batch.
+(``HalfCarEnv(observation="estimated", estimator=OnlineRoadEstimator)``; use
+``functools.partial`` to change its options). Everything per sample runs in one compiled
+kernel over the batch.
 
 Physics used (no vehicle parameter is read except the wheelbase)
 ----------------------------------------------------------------

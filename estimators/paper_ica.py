@@ -4,7 +4,8 @@
 with the kurtosis contrast (:class:`estimators.robustica.RobustICA`, Eq. 19) on the two
 suspension deflections (the paper's inputs X1, X2), over a sliding window of the last
 ``window`` seconds, re-solved every ``refit_every`` seconds. It implements the
-:class:`road_env.estimator.RoadEstimator` protocol. Its quality is poor, as the paper's
+:class:`road_env.estimator.RoadEstimator` protocol, and ``observation="ica"`` of the
+environment runs it. Its quality is poor, as the paper's
 method is offline (``docs/estimation.md``): a deflection is a dynamic, not an
 instantaneous, mixture of the roads, which are neither independent nor non-Gaussian.
 

@@ -33,7 +33,11 @@ __all__ = [
     "EVENT_DEFAULTS",
     "MAX_SPEED_BIAS",
     "DEFAULT_ESTIMATOR",
+    "ICA_ESTIMATOR",
+    "OBSERVATIONS",
+    "REGISTERED_MEASUREMENT",
     "REGISTERED_KWARGS",
+    "resolve_observation",
     "check_road_class",
     "episode_options",
     "arguments_table",
@@ -49,12 +53,57 @@ EVENT_DEFAULTS = {"event_height": 0.05, "event_length": 0.5, "event_time": 2.0}
 MAX_SPEED_BIAS = 0.5
 """Largest relative bias of the measured speed (a speed signal off by half is no odometer)."""
 DEFAULT_ESTIMATOR = "wheel_eom_delay"
-"""The road estimator of the registered id: a name of :mod:`road_env.estimator`'s registry,
-which the estimators package fills through its entry point."""
+"""The road estimator of ``observation="estimated"`` when ``estimator`` is not given (so of
+the registered id): a name of :mod:`road_env.estimator`'s registry, which the estimators
+package fills through its entry point."""
+ICA_ESTIMATOR = "paper_ica"
+"""The estimator that ``observation="ica"`` runs: the paper's independent component
+analysis as a streaming estimator (``estimators.paper_ica.PaperICAEstimator``)."""
+OBSERVATIONS = (*OBSERVATION_MODES, "ica")
+"""What ``observation=`` accepts: the modes of :data:`road_env.observation.OBSERVATION_MODES`
+and ``"ica"``, the estimated mode with the estimator :data:`ICA_ESTIMATOR`."""
+REGISTERED_MEASUREMENT: dict[str, Any] = {
+    "sensor_noise": 1.0, "speed_bias_range": 0.02, "speed_noise": 0.005}
+"""The measurement of the registered id, every observation mode alike: the nominal sensor
+noise (:data:`road_env.observation.NOMINAL_NOISE`) and an odometry-like measured speed,
+biased per drive uniformly within +-2 % and with 0.5 % relative noise per control step (see
+``docs/environment.md``, Sensors and their noise)."""
 REGISTERED_KWARGS: dict[str, Any] = {
-    "observation": "ica", "estimator": DEFAULT_ESTIMATOR, "warmup_seconds": 10.0}
-"""What ``road_env/HalfCar-v0`` sets beyond the class defaults: the estimated preview, and
-the 10 s passive warm-up drive (every mode alike) that its estimator needs to be ready."""
+    "observation": "estimated", "warmup_seconds": 10.0, **REGISTERED_MEASUREMENT}
+"""What ``road_env/HalfCar-v0`` sets beyond the class defaults: the estimated preview (its
+estimator the default, :data:`DEFAULT_ESTIMATOR`), the 10 s passive warm-up drive (every
+mode alike) that its estimator needs to be ready, and the measurement of
+:data:`REGISTERED_MEASUREMENT`."""
+
+
+def resolve_observation(observation: object, estimator: object = None
+                        ) -> tuple[str, Callable[..., RoadEstimator] | str | None]:
+    """``(mode, estimator)`` that ``observation=`` and ``estimator=`` stand for.
+
+    ``"ica"`` is ``("estimated", "paper_ica")``; ``"estimated"`` without an estimator runs
+    :data:`DEFAULT_ESTIMATOR`; ``"blind"`` and ``"oracle"`` run none.
+
+    Raises
+    ------
+    ValueError
+        An unknown observation; ``"ica"`` with another estimator than ``"paper_ica"``; an
+        estimator for ``"blind"`` or ``"oracle"``, which would not run it.
+    """
+    check_choice("observation", observation, OBSERVATIONS)
+    if observation == "ica":
+        if estimator not in (None, ICA_ESTIMATOR):
+            raise ValueError(
+                f"observation='ica' is the estimated preview of the paper's ICA "
+                f"(estimator={ICA_ESTIMATOR!r}), got estimator={estimator!r}; for another "
+                f"estimator pass observation='estimated'")
+        return "estimated", ICA_ESTIMATOR
+    if observation == "estimated":
+        return "estimated", DEFAULT_ESTIMATOR if estimator is None else estimator
+    if estimator is not None:
+        raise ValueError(
+            f"estimator={estimator!r} runs only with observation='estimated' (or 'ica'); "
+            f"observation={observation!r} has no estimated preview")
+    return str(observation), None
 
 
 def check_road_class(value: object) -> str:
@@ -89,7 +138,8 @@ class HalfCarConfig:
     sim_dt: float = _f(1e-3, "Newmark step (s), <= 5 ms")
     control_dt: float = _f(1e-2, "control step (s), a whole multiple of sim_dt")
     episode_seconds: float = _f(10.0, "episode length (s): the env truncates after it")
-    observation: str = _f("blind", "\"blind\", \"oracle\" or \"ica\" (estimated preview)")
+    observation: str = _f("blind", "\"blind\", \"oracle\", \"estimated\" (preview by the "
+                          "estimator), or \"ica\": \"estimated\" with \"paper_ica\"")
     preview_steps: int = _f(10, "P, preview entries (control steps ahead)")
     sensor_noise: float = _f(0.0, "sensor noise, times the nominal RMS")
     max_force: float = _f(1500.0, "actuator limit (N)")
@@ -110,7 +160,8 @@ class HalfCarConfig:
     speed_noise: float = _f(0.0, "measured speed's relative noise RMS per step")
     integrator: IntegratorSettings = _f(IntegratorSettings, "Newmark 1/2-1/4, Newton tol 1e-10")
     estimator: Callable[..., RoadEstimator] | str | None = _f(
-        None, "road estimator of \"ica\": a registered name or a factory")
+        None, "road estimator of \"estimated\": a registered name or a factory; None: "
+        "\"wheel_eom_delay\" (\"paper_ica\" for \"ica\")")
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, VehicleParams):
@@ -129,8 +180,9 @@ class HalfCarConfig:
                             f"or None, got {dist!r}")
         set_(self, "road_class", check_road_class(self.road_class))
         set_(self, "road_method", check_choice("road_method", self.road_method, ROAD_METHODS))
-        set_(self, "observation", check_choice("observation", self.observation,
-                                               OBSERVATION_MODES))
+        mode, estimator = resolve_observation(self.observation, self.estimator)
+        set_(self, "observation", mode)
+        set_(self, "estimator", estimator)
         set_(self, "actuation", check_choice("actuation", self.actuation, ACTUATIONS))
         for name in ("speed", "sim_dt", "control_dt", "episode_seconds", "max_force",
                      "rattle_space", "bump_stop", "damper_min", "damper_max"):

@@ -24,7 +24,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from road_env.comfort import wk_sos
-from road_env.config import DEFAULT_ESTIMATOR, HalfCarConfig, episode_options
+from road_env.config import HalfCarConfig, episode_options
 from road_env.dynamics import (
     STATUS_OK,
     NewtonConvergenceError,
@@ -94,12 +94,6 @@ class HalfCarCore:
         c = config
         p = c.params
         self.mode = OBSERVATION_MODES.index(c.observation)
-        if c.observation == "ica" and c.estimator is None:
-            raise NotImplementedError(
-                "observation='ica' needs a road estimator: pass estimator=<factory>, e.g. "
-                f"estimator={DEFAULT_ESTIMATOR!r} (see road_env.estimator.RoadEstimator); "
-                "gym.make('road_env/HalfCar-v0') uses that one by default"
-            )
         self.nsub = c.substeps
         self.n_steps = c.episode_steps
         self.n_warm = c.warmup_steps
@@ -169,10 +163,10 @@ class HalfCarCore:
             mode=self.mode))
         self._serial_batch = self._batch(slice(0, n_envs))
         self._post_observe = (c.sensor_noise > 0.0 or c.speed_noise > 0.0
-                              or c.observation == "ica")
+                              or c.observation == "estimated")
         self.road_estimate = np.zeros((n_envs, 2))
         self.estimator = None
-        if c.observation == "ica":
+        if c.observation == "estimated":  # the config resolved its estimator
             self.estimator = check_estimator(resolve_estimator(c.estimator)(
                 n_envs=n_envs, sim_dt=c.sim_dt, control_dt=c.control_dt, params=p,
                 preview_steps=c.preview_steps,

@@ -3,8 +3,10 @@ the registry of estimators by name.
 
 ``road_env`` implements no estimator and imports none. Packages offer estimators through
 the entry-point group :data:`ENTRY_POINT_GROUP` (this project's ``estimators`` package does
-so in ``pyproject.toml``), or at run time with :func:`register_estimator`. The environment's
-``estimator=`` argument takes a registered name or a factory.
+so in ``pyproject.toml``: ``"wheel_eom_delay"``, the default of ``observation="estimated"``,
+and ``"paper_ica"``, the one of ``observation="ica"``), or at run time with
+:func:`register_estimator`. The environment's ``estimator=`` argument takes a registered
+name or a factory.
 
 Adding an estimator::
 
@@ -17,7 +19,9 @@ Adding an estimator::
         def update(self, indices, sensors, force, speed): ...  # -> (k, preview_steps + 3)
 
     register_estimator("mine", MyEstimator)
-    env = gym.make("road_env/HalfCar-v0", observation="ica", estimator="mine")
+    env = gym.make("road_env/HalfCar-v0", observation="estimated", estimator="mine")
+
+(a complete, tested example is in ``docs/contributing.md``, Adding a road estimator).
 """
 
 from __future__ import annotations

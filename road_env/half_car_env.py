@@ -87,7 +87,7 @@ class HalfCarEnv(gym.Env[np.ndarray, np.ndarray]):
     coefficients acting now (N s/m, after the lag) over ``damper_max``; the commanded one is
     the action itself.
 
-    With ``P = preview_steps``, ``"oracle"`` and ``"ica"`` append
+    With ``P = preview_steps``, ``"oracle"`` and ``"estimated"`` append
 
     | Num             | Observation                                              | Scale  |
     |-----------------|----------------------------------------------------------|--------|
@@ -106,11 +106,14 @@ class HalfCarEnv(gym.Env[np.ndarray, np.ndarray]):
     very low frequency), and differences over a wheelbase cancel its slow drift; the
     oracle is given the same differences of the true road.
 
-    ``"oracle"`` gives the true road (what a perfect estimator would give), ``"ica"`` the
-    road estimated online from the (noisy) sensors and the actuator forces by the plug-in
-    ``estimator`` (the registered default: ``"wheel_eom_delay"``, the streaming form of the
-    blind road identification), whose current estimates are also in
-    ``info["road_estimate"]`` beside ``info["road"]``. Validity rule, in both modes alike:
+    ``"oracle"`` gives the true road (what a perfect estimator would give), ``"estimated"``
+    the road estimated online from the (noisy) sensors, the actuator forces and the measured
+    speed by the plug-in ``estimator`` (a :class:`road_env.estimator.RoadEstimator`; by
+    default ``"wheel_eom_delay"``, least squares on each wheel's equation of motion with an
+    online wheelbase-delay estimate, the streaming form of the blind road identification),
+    whose current estimates are also in ``info["road_estimate"]`` beside ``info["road"]``.
+    ``observation="ica"`` is the estimated mode with the paper's independent component
+    analysis, ``estimator="paper_ica"``. Validity rule, in both preview modes alike:
     an estimator cannot know the rear road further ahead than the wheelbase delay
     ``(l_1 + l_2) / speed``, so preview entries with ``i control_dt`` beyond it are 0 with
     mask 0; while the estimator warms up (``estimator.ready`` False) every preview entry,
@@ -119,9 +122,11 @@ class HalfCarEnv(gym.Env[np.ndarray, np.ndarray]):
     Sensor noise (``sensor_noise`` times the RMS of :data:`road_env.observation.NOMINAL_NOISE`:
     0.1 mm on deflections, 1 mm/s on rates, 0.05 m/s^2 on accelerations, Gaussian) and the
     measured speed's bias (per drive, uniform within ``+-speed_bias_range``, or the reset
-    option ``speed_bias``) and noise (``speed_noise``, relative RMS) are drawn from a
-    generator spawned from the env's ``np_random`` at each new drive. The speed entry shows
-    the measured speed; the estimator receives it and never the true one.
+    option ``speed_bias``) and noise (``speed_noise``, relative RMS per control step) are
+    drawn from a generator spawned from the env's ``np_random`` at each new drive. The
+    registered id sets ``sensor_noise=1``, ``speed_bias_range=0.02`` and
+    ``speed_noise=0.005`` in every mode; the class defaults measure exactly. The speed entry
+    shows the measured speed; the estimator receives it and never the true one.
 
     With ``params_distribution`` (a :class:`road_env.params.ParamsDistribution`, or
     ``"default"`` for ``ParamsDistribution.default()``) every new drive (not a continued

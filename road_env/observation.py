@@ -7,13 +7,24 @@ environment's docstring table and the controllers read it).
 
 Sensor noise at ``sensor_noise = 1``: white Gaussian noise added to each sample, with the
 RMS per channel of :data:`NOMINAL_NOISE` (SENSOR_CHANNELS order), of the order of the sensor
-classes a production active suspension carries:
+classes a production active suspension carries. The measured speed is the true speed times
+``(1 + b) (1 + speed_noise n)``, with ``b`` drawn per drive uniformly within
+``+-speed_bias_range`` and ``n`` standard normal per control step. The registered id uses
+``sensor_noise = 1``, ``speed_bias_range = 0.02`` and ``speed_noise = 0.005``
+(:data:`road_env.config.REGISTERED_MEASUREMENT`):
 
-| channel                | RMS        | of the order of                               |
-|------------------------|------------|-----------------------------------------------|
-| deflections            | 0.1 mm     | a ride-height sensor, 12 bits over 0.4 m      |
-| deflection rates       | 1 mm/s     | that sensor differentiated and low-passed     |
-| accelerations          | 0.05 m/s^2 | MEMS, 0.7 mg/sqrt(Hz) over 50 Hz (100 Hz data)|
+| channel                | noise        | of the order of                                     |
+|------------------------|--------------|-----------------------------------------------------|
+| deflections            | 0.1 mm RMS   | a ride-height sensor, 12 bits over 0.4 m            |
+| deflection rates       | 1 mm/s RMS   | that sensor differentiated and low-passed           |
+| accelerations          | 0.05 m/s^2   | MEMS, 0.7 mg/sqrt(Hz) over 50 Hz (100 Hz data)      |
+| speed, bias per drive  | +-2 %        | wheel-speed odometry: the rolling radius changes    |
+|                        |              | by ~2 % between a new and a worn tread (8 mm to     |
+|                        |              | 1.6 mm on a ~0.31 m radius), and with pressure/load |
+| speed, noise per step  | 0.5 % RMS    | a wheel speed from tone-wheel edge times over one   |
+|                        |              | 10 ms step (tooth-pitch error, wheel-speed ripple)  |
+
+The speed rows are an ASSUMPTION of the order of magnitude, not a sensor's data sheet.
 """
 
 from __future__ import annotations
@@ -29,6 +40,7 @@ __all__ = [
     "MODE_BLIND",
     "MODE_ORACLE",
     "MODE_ESTIMATED",
+    "PREVIEW_MODES",
     "OBS_BOUND",
     "DEFLECTION_SCALE",
     "RATE_SCALE",
@@ -45,10 +57,14 @@ __all__ = [
     "observation_layout",
 ]
 
-OBSERVATION_MODES = ("blind", "oracle", "ica")
+OBSERVATION_MODES = ("blind", "oracle", "estimated")
 """``"blind"``: what the car measures; ``"oracle"``: plus the true road preview;
-``"ica"``: plus the preview estimated by the road estimator."""
-MODE_BLIND, MODE_ORACLE, MODE_ESTIMATED = range(3)  # OBSERVATION_MODES.index(...)
+``"estimated"``: plus the preview that the road estimator (``estimator=``) makes from the
+car's own measurements."""
+MODE_BLIND, MODE_ORACLE, MODE_ESTIMATED = (
+    OBSERVATION_MODES.index(m) for m in ("blind", "oracle", "estimated"))
+PREVIEW_MODES = ("oracle", "estimated")
+"""The modes with a road preview."""
 
 OBS_BOUND = 50.0
 DEFLECTION_SCALE = 0.05  # [m]
@@ -93,7 +109,7 @@ def observation_layout(observation: str, preview_steps: int,
         *actuators,
         ("speed", "m/s", SPEED_SCALE),
     ]
-    if observation in ("oracle", "ica"):
+    if observation in PREVIEW_MODES:
         names += [(f"rear_preview_{i}", "m", ROAD_SCALE) for i in range(1, preview_steps + 1)]
         names += [(f"rear_preview_valid_{i}", "1", 1.0) for i in range(1, preview_steps + 1)]
         names += [("front_road_now_minus_rear_road_now", "m", ROAD_SCALE)]

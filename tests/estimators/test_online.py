@@ -1,4 +1,4 @@
-"""Tests of the online road estimator and of the env's "ica" observation with it."""
+"""Tests of the online road estimator and of the env's "estimated" observation with it."""
 
 import copy
 import pickle
@@ -169,8 +169,8 @@ def test_bad_input():
         OnlineRoadEstimator(1, 1e-3, DT, P, 10, band=(0.5, 60.0))
 
 
-def test_env_ica_observation_with_the_estimator():
-    env = HalfCarEnv(observation="ica", estimator=OnlineRoadEstimator, road_class="C",
+def test_env_estimated_observation_with_the_estimator():
+    env = HalfCarEnv(observation="estimated", estimator=OnlineRoadEstimator, road_class="C",
                      speed=20.0, episode_seconds=30.0, sensor_noise=NOISE)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -106,9 +106,11 @@ def test_bad_input():
         est.update(idx, np.full((1, 9), np.inf), np.zeros((1, 2)), np.array([20.0]))
 
 
-def test_runs_in_the_env_by_name():
-    env = HalfCarEnv(observation="ica", estimator="paper_ica", road_class="C", speed=20.0,
-                     episode_seconds=12.0)
+@pytest.mark.parametrize("kwargs", [{"observation": "estimated", "estimator": "paper_ica"},
+                                    {"observation": "ica"}])
+def test_runs_in_the_env_by_name(kwargs):
+    env = HalfCarEnv(**kwargs, road_class="C", speed=20.0, episode_seconds=12.0)
+    assert isinstance(env.core.estimator, PaperICAEstimator)
     env.reset(seed=1)
     for _ in range(1100):
         _, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))

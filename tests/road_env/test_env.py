@@ -11,23 +11,22 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import road_env  # noqa: F401  (registers the ids)
-from road_env.config import DEFAULT_ESTIMATOR
+from road_env.config import DEFAULT_ESTIMATOR, REGISTERED_MEASUREMENT
 from road_env.half_car_env import HalfCarEnv
 from road_env.observation import N_BLIND, ROAD_SCALE
 from road_env.road import iso8608_profile, rear_wheel_profile
 from road_env.vector_env import HalfCarVectorEnv
 
 ENV_ID = "road_env/HalfCar-v0"
-MODES = ["blind", "oracle", "ica"]
+MODES = ["blind", "oracle", "estimated", "ica"]
+"""Every name ``observation=`` takes ("ica": the estimated mode with the paper's ICA)."""
 SETTINGS = {"semi_active": {"actuation": "semi_active", "actuator_tau": 0.02},
             "randomised": {"params_distribution": "default"}}
 """The settings beyond the default that the checkers and the parity tests cover."""
 
 
 def _env(mode: str = "blind", **kwargs) -> HalfCarEnv:
-    """HalfCarEnv in ``mode``, with the default estimator for "ica"."""
-    if mode == "ica":
-        kwargs.setdefault("estimator", DEFAULT_ESTIMATOR)
+    """HalfCarEnv in ``mode`` (the estimated modes with their default estimator)."""
     return HalfCarEnv(observation=mode, **kwargs)
 
 
@@ -74,7 +73,18 @@ def test_registration():
     assert spec.vector_entry_point == "road_env.vector_env:HalfCarVectorEnv"
     env = gym.make(ENV_ID)
     assert isinstance(env.unwrapped, HalfCarEnv)
-    assert env.unwrapped.config.observation == "ica"  # the registered default
+    config = env.unwrapped.config
+    assert (config.observation, config.estimator) == ("estimated", "wheel_eom_delay")
+    assert type(env.unwrapped.core.estimator).__name__ == "OnlineRoadEstimator"
+    assert config.warmup_seconds == 10.0
+    # Sensor noise and the odometry-like speed, every mode alike.
+    for mode in MODES:
+        c = gym.make(ENV_ID, observation=mode).unwrapped.config
+        assert (c.sensor_noise, c.speed_bias_range, c.speed_noise) == (1.0, 0.02, 0.005)
+    assert REGISTERED_MEASUREMENT == {"sensor_noise": 1.0, "speed_bias_range": 0.02,
+                                      "speed_noise": 0.005}
+    exact = gym.make(ENV_ID, sensor_noise=0.0, speed_bias_range=0.0, speed_noise=0.0)
+    assert exact.unwrapped.config.sensor_noise == 0.0  # still available
     assert env.observation_space.shape == (12 + 2 * 10 + 1,)
     assert gym.make(ENV_ID, observation="blind").observation_space.shape == (12,)
     assert env.action_space == gym.spaces.Box(-1, 1, (2,), np.float32)
@@ -99,7 +109,14 @@ def test_unknown_keyword_is_an_error_that_names_it():
      ({"preview_steps": 0}, ValueError, "preview_steps must be >= 1"),
      ({"params": "paper"}, TypeError, "params must be a VehicleParams"),
      ({"render_mode": "human"}, ValueError, "render_mode"),
-     ({"observation": "ica"}, NotImplementedError, "estimator"),
+     ({"observation": "ica", "estimator": "wheel_eom_delay"}, ValueError,
+      r"observation='ica' is the estimated preview of the paper's ICA \(estimator="
+      r"'paper_ica'\), got estimator='wheel_eom_delay'; for another estimator pass "
+      r"observation='estimated'"),
+     ({"observation": "blind", "estimator": "wheel_eom_delay"}, ValueError,
+      r"estimator='wheel_eom_delay' runs only with observation='estimated'"),
+     ({"observation": "oracle", "estimator": "paper_ica"}, ValueError,
+      r"observation='oracle' has no estimated preview"),
      ({"actuation": "passive"}, ValueError, "actuation must be one of"),
      ({"damper_min": 0.0}, ValueError, "damper_min must be positive"),
      ({"damper_max": -1.0}, ValueError, "damper_max must be positive"),
@@ -312,8 +329,6 @@ def test_make_vec_uses_the_native_vector_env():
 def test_vector_env_matches_single_envs_step_for_step(mode, continue_drive):
     kwargs = {"observation": mode, "road_class": "C", "episode_seconds": 0.5,
               "sensor_noise": 1.0, "continue_drive": continue_drive}
-    if mode == "ica":
-        kwargs["estimator"] = DEFAULT_ESTIMATOR
     _check_parity(kwargs)
 
 
@@ -354,7 +369,7 @@ def _check_parity(kwargs):
     assert ends >= 2 * n  # every sub-env crossed two episode ends
 
 
-def test_ica_observation_in_the_vector_env():
+def test_estimated_observation_in_the_vector_env():
     n = 3
     venv = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
                         road_class="C", sensor_noise=1.0, episode_seconds=2.0)
@@ -486,8 +501,9 @@ def test_each_new_drive_draws_its_vehicle_within_the_ranges():
         given.append(kwargs["params"])
         return resolve_estimator(DEFAULT_ESTIMATOR)(**kwargs)
 
-    ica = HalfCarEnv(observation="ica", estimator=factory, params_distribution=dist)
-    ica.reset(seed=0)
+    estimated = HalfCarEnv(observation="estimated", estimator=factory,
+                           params_distribution=dist)
+    estimated.reset(seed=0)
     assert given == [base]
 
 
@@ -680,7 +696,7 @@ def test_the_observed_speed_is_a_measurement_with_bias_and_noise():
     ({"speed_bias_range": -0.01}, "speed_bias_range"),
     ({"speed_bias_range": 0.5}, "speed_bias_range"),
     ({"speed_noise": float("nan")}, "speed_noise"),
-    ({"estimator": "no_such_estimator", "observation": "ica"}, "available"),
+    ({"estimator": "no_such_estimator", "observation": "estimated"}, "available"),
 ])
 def test_bad_speed_and_estimator_settings_are_errors_that_name_them(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -702,7 +718,7 @@ def test_bad_speed_bias_option_and_estimator_object():
             pass
 
     with pytest.raises(TypeError, match=r"missing \['update'\]"):
-        HalfCarEnv(observation="ica", estimator=NoUpdate)
+        HalfCarEnv(observation="estimated", estimator=NoUpdate)
 
 
 def test_the_docs_arguments_table_is_the_generated_one():
