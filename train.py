@@ -59,7 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python train.py", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--algo", default="sac", help=f"one of {list(ALGOS)}")
-    p.add_argument("--observation", default="blind", help=f"one of {list(OBSERVATIONS)}")
+    p.add_argument("--observation", default="blind",
+                   help=f"one of {list(OBSERVATIONS)} (ica: the estimated preview of the "
+                        f"paper's ICA, paper_ica; estimated: of wheel_eom_delay)")
     p.add_argument("--vehicle", default="paper", help=f"one of {list(VEHICLES)}")
     p.add_argument("--road-classes", default="A,B,C,D,E", help="ISO 8608 classes, A-H")
     p.add_argument("--speeds", default="10:30",
@@ -110,7 +112,7 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         if args.observation not in OBSERVATIONS:
             raise ValueError(
                 f"--observation {args.observation!r} is unknown; allowed: {list(OBSERVATIONS)}")
-        resolve_estimator(args.observation)
+        estimator = resolve_estimator(args.observation)
         if args.vehicle not in VEHICLES:
             raise ValueError(f"--vehicle {args.vehicle!r} is unknown; allowed: {list(VEHICLES)}")
         if args.actuation not in ACTUATIONS:
@@ -141,10 +143,11 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
             raise ValueError(f"--algo-kwargs is not JSON: {exc}") from None
         if not isinstance(algo_kwargs, dict):
             raise ValueError(f"--algo-kwargs must be a JSON object, got {args.algo_kwargs!r}")
-    except (ValueError, NotImplementedError) as exc:
+    except ValueError as exc:
         _fail(parser, str(exc))
     return {
-        "algo": args.algo, "observation": args.observation, "vehicle": args.vehicle,
+        "algo": args.algo, "observation": args.observation, "estimator": estimator,
+        "vehicle": args.vehicle,
         "road_classes": classes,
         "speed_kind": speed_kind, "speeds": speeds, "events": events,
         "timesteps": timesteps, "n_envs": args.n_envs, "seed": args.seed,
@@ -240,7 +243,10 @@ def _build_envs(cfg: dict[str, Any], seed_offset: int) -> tuple[Any, Any]:
 
     from agents.training import env_kwargs_for, vehicle_params
 
-    env_kwargs = env_kwargs_for(cfg["observation"], **cfg["env_kwargs"],
+    extra = dict(cfg["env_kwargs"])
+    if cfg.get("estimator") is not None:
+        extra.setdefault("estimator", cfg["estimator"])
+    env_kwargs = env_kwargs_for(cfg["observation"], **extra,
                                 params=vehicle_params(cfg.get("vehicle", "paper")))
     seeds = train_seeds(cfg["seed"] + seed_offset, cfg["n_envs"])
     factories = [make_env(env_kwargs, classes=cfg["road_classes"], speed_kind=cfg["speed_kind"],
@@ -347,8 +353,8 @@ def main(argv: list[str] | None = None) -> int:
                 _fail(parser, f"--timesteps must be >= 1, got {args.timesteps}")
             cfg["timesteps"] = args.timesteps
         try:
-            resolve_estimator(cfg["observation"])
-        except NotImplementedError as exc:
+            resolve_estimator(cfg["observation"], cfg.get("estimator"))
+        except ValueError as exc:
             _fail(parser, str(exc))
     else:
         cfg = validate(args, parser)

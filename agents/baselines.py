@@ -13,16 +13,22 @@ member, and a row is zeroed (the car at rest, as a new drive starts) where
 ``episode_start`` is True. A new batch size starts all rows afresh. The returned ``state``
 is always ``None`` (SB3's convention for a policy without recurrent state).
 
-=================  =================  ======================================================
-name               observation        law
-=================  =================  ======================================================
-``passive``        any (default blind) zero force
-``skyhook``        blind              ``u_i = -c_sky v_bi`` (body velocity at mount i)
-``groundhook``     blind              ``u_i = c_gnd v_wi`` (wheel velocity i)
-``hybrid``         blind              ``u_i = -c_sky v_bi + c_gnd v_wi``
-``lqr``            blind              LQG: LQR on the linearised 5-DOF model + Kalman filter
-``lqr-preview``    oracle or ica      LQG + feed-forward of the rear-wheel road preview
-=================  =================  ======================================================
+=========================  ===================  ==========================================
+name                       observation          law
+=========================  ===================  ==========================================
+``passive``                any (default blind)  zero force
+``skyhook``                blind                ``u_i = -c_sky v_bi`` (body velocity at i)
+``groundhook``             blind                ``u_i = c_gnd v_wi`` (wheel velocity i)
+``hybrid``                 blind                ``u_i = -c_sky v_bi + c_gnd v_wi``
+``lqr``                    blind                LQG: LQR on the linearised 5-DOF model +
+                                                Kalman filter
+``lqr-preview``            oracle               LQG + feed-forward of the rear-wheel road
+                                                preview
+``lqr-preview-estimated``  estimated            the same on the default estimator's preview
+                                                (``"wheel_eom_delay"``)
+``lqr-preview-ica``        ica (estimated,      the same on the preview of the paper's ICA
+                           ``"paper_ica"``)
+=========================  ===================  ==========================================
 
 The semi-active controllers command damper coefficients (``actuation="semi_active"`` of the
 environment; their ``actuation`` attribute says so):
@@ -56,13 +62,15 @@ from typing import Any
 
 import numpy as np
 
-from road_env.config import HalfCarConfig
+from road_env.config import HalfCarConfig, resolve_observation
 from road_env.dynamics import linear_state_space
 from road_env.observation import (
     FORCE_ENTRY,
     N_BLIND,
     N_SENSORS,
     NOMINAL_NOISE,
+    OBSERVATION_MODES,
+    PREVIEW_MODES,
     ROAD_SCALE,
     SENSOR_SCALES,
     observation_layout,
@@ -103,14 +111,14 @@ def obs_dim(observation: str, preview_steps: int = 10) -> int:
     """Length of an observation of mode ``observation``, from the env's own layout.
 
     :func:`road_env.observation.observation_layout` is the one definition (blind 12; the preview
-    modes add the rear preview, its mask and further entries).
+    modes add the rear preview, its mask and further entries; ``"ica"`` is the estimated
+    mode's).
     """
-    check_choice("observation", observation, ("blind", "oracle", "ica"))
-    return len(observation_layout(observation, preview_steps))
+    return len(observation_layout(resolve_observation(observation)[0], preview_steps))
 
 
 def _mode_of_dim(n: int, preview_steps: int) -> str:
-    for mode in ("blind", "ica", "oracle"):
+    for mode in OBSERVATION_MODES:
         if obs_dim(mode, preview_steps) == n:
             return mode
     return "unknown"
@@ -122,7 +130,8 @@ class Controller:
     Parameters
     ----------
     observation : str
-        The observation mode the controller reads: "blind", "oracle" or "ica".
+        The observation mode the controller reads: "blind", "oracle", "estimated", or "ica"
+        (the estimated mode with ``estimator="paper_ica"``); the attribute holds the mode.
     preview_steps : int, default 10
         ``P`` of the environment (sets the length of preview observations).
     control_dt : float, default 0.01
@@ -131,14 +140,19 @@ class Controller:
         Actuator limit of the environment (N); actions are forces over it.
     params : VehicleParams, optional
         Vehicle of the environment (the paper's by default).
+    estimator : str, optional
+        The road estimator of the estimated mode (a registered name); None: the mode's
+        default (:func:`road_env.config.resolve_observation`). The attribute holds the one
+        that runs (None for blind and oracle).
     """
 
     name = "controller"
     actuation = "active"
 
     def __init__(self, observation: str, preview_steps: int = 10, control_dt: float = 0.01,
-                 max_force: float = 1500.0, params: VehicleParams | None = None) -> None:
-        self.observation = observation
+                 max_force: float = 1500.0, params: VehicleParams | None = None,
+                 estimator: str | None = None) -> None:
+        self.observation, self.estimator = resolve_observation(observation, estimator)
         self.preview_steps = int(preview_steps)
         self.obs_dim = obs_dim(observation, self.preview_steps)
         self.control_dt = float(control_dt)
@@ -635,9 +649,10 @@ class LQG(Controller):
 class LQGPreview(LQG):
     """:class:`LQG` plus optimal feed-forward of the rear-wheel road preview.
 
-    Observation: "oracle" or "ica" (lengths from :func:`obs_dim`), chosen by
-    ``observation``. Only the *rear* preview (obs 12 .. 11+P) and its mask (12+P .. 11+2P)
-    are read, which both modes hold (the other preview entries are ignored), so the
+    Observation: "oracle" or "estimated" (lengths from :func:`obs_dim`; "ica" is the
+    estimated mode with the paper's ICA), chosen by ``observation`` (and ``estimator``).
+    Only the *rear* preview (obs 12 .. 11+P) and its mask (12+P .. 11+2P) are read, which
+    both modes hold (the other preview entries are ignored), so the
     controller uses the same information in both and differs only by the quality of the
     preview. With the rear road increments
     ``w_j = h_2(k+j+1) - h_2(k+j)`` over the valid preview, the command is
@@ -656,9 +671,9 @@ class LQGPreview(LQG):
     name = "lqr-preview"
 
     def __init__(self, observation: str = "oracle", **kwargs: Any) -> None:
-        if observation not in ("oracle", "ica"):
-            raise ValueError(
-                f"LQGPreview needs observation 'oracle' or 'ica', got {observation!r}")
+        if resolve_observation(observation, kwargs.get("estimator"))[0] not in PREVIEW_MODES:
+            raise ValueError(f"LQGPreview needs observation 'oracle', 'estimated' or 'ica', "
+                             f"got {observation!r}")
         super().__init__(observation=observation, **kwargs)
         ac = self._ad - self._bd @ self._k
         g2 = self._gd[:, 1]
@@ -703,6 +718,7 @@ CONTROLLERS: dict[str, tuple[type[Controller], dict[str, Any]]] = {
     "hybrid": (Hybrid, {}),
     "lqr": (LQG, {}),
     "lqr-preview": (LQGPreview, {"observation": "oracle"}),
+    "lqr-preview-estimated": (LQGPreview, {"observation": "estimated"}),
     "lqr-preview-ica": (LQGPreview, {"observation": "ica"}),
     "damper-min": (FixedDamper, {"at": "min"}),
     "damper-max": (FixedDamper, {"at": "max"}),

@@ -19,6 +19,10 @@ All episodes of a controller run as one batch of :class:`road_env.core.HalfCarCo
 core of the environment: member i is exactly ``env.reset(seed=s_i, options=cell_i)``), and
 the controller's ``predict`` receives the batch of observations of its mode.
 
+Measurement: the registered id's (:data:`road_env.config.REGISTERED_MEASUREMENT`: sensor
+noise x1, the measured speed biased per drive within +-2 % and noisy by 0.5 % per step),
+the same draws for every controller on a road; ``--noise-free`` measures exactly.
+
 Metrics per episode (from the true state at each control step):
 
 * ``seat_a_w``, ``seat_vdv``: :func:`road_env.comfort.iso2631` of the seat acceleration
@@ -62,11 +66,11 @@ from agents.training import (
     parse_events,
     parse_road_classes,
     parse_speeds,
-    resolve_estimator,
     tuning_seeds,
     vehicle_params,
 )
-from road_env.config import ACTUATIONS
+from road_env.config import ACTUATIONS, REGISTERED_MEASUREMENT
+from road_env.estimator import resolve_estimator as estimator_factory
 from road_env.layout import DOF, N_DOF
 from road_env.validation import check_choice, check_positive
 
@@ -90,7 +94,8 @@ METRICS = ("seat_a_w", "seat_vdv", "body_acc_rms", "travel_rms", "travel_max", "
            "tyre_load_rms", "lift_off", "force_rms", "power_abs", "terminated")
 SEAT = DOF.index("seat")
 BODY = DOF.index("body_bounce")
-DEFAULT_CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "lqr", "lqr-preview")
+DEFAULT_CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "lqr", "lqr-preview",
+                       "lqr-preview-estimated", "lqr-preview-ica")
 
 
 @dataclass(frozen=True)
@@ -114,7 +119,10 @@ class Protocol:
         start-up or the car's start from rest, and the online road estimator (10 s warm-up)
         is ready when scoring starts. Events happen ``EVENT_TIME`` s into the scored window.
     env_kwargs : dict
-        Further ``HalfCarConfig`` arguments (e.g. ``sensor_noise``).
+        Further ``HalfCarConfig`` arguments (e.g. ``actuation``). The measurement is the
+        registered id's (:data:`road_env.config.REGISTERED_MEASUREMENT`: sensor noise x1,
+        the speed measured with a per-drive bias within +-2 % and 0.5 % noise) unless
+        ``env_kwargs`` sets ``sensor_noise``, ``speed_bias_range`` or ``speed_noise``.
     roads : str
         "evaluation" (held-out seeds, the default) or "training" (the seeds of the gain
         search of :mod:`agents.tuning`, from the training range).
@@ -129,6 +137,10 @@ class Protocol:
     burn_in_seconds: float = 10.0
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     roads: str = "evaluation"
+
+    def measurement(self) -> dict[str, float]:
+        """``sensor_noise``, ``speed_bias_range`` and ``speed_noise`` of the episodes."""
+        return {k: self.env_kwargs.get(k, v) for k, v in REGISTERED_MEASUREMENT.items()}
 
     def cells(self) -> list[tuple[str, float, str]]:
         """``[(road_class, speed, event), ...]`` in a fixed order."""
@@ -167,7 +179,7 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
     -------
     dict
         ``metrics`` {name: (n_episodes,)}, ``cell`` (n_episodes,), ``seat_acc`` traces,
-        ``dt``, ``observation``.
+        ``dt``, ``observation`` (the mode), ``estimator`` (the one that ran, or None).
     """
     from gymnasium.utils import seeding
     from scipy.signal import resample_poly
@@ -188,11 +200,8 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
             f"it cannot be evaluated with actuation={actuation!r}")
     seeds, options, cell_idx = protocol.members()
     n = len(seeds)
-    kwargs = dict(protocol.env_kwargs)
-    estimator = resolve_estimator(mode)
-    if estimator is not None:
-        kwargs["estimator"] = estimator
-    cfg = HalfCarConfig(observation=mode,
+    kwargs = {**protocol.env_kwargs, **protocol.measurement()}
+    cfg = HalfCarConfig(observation=mode, estimator=getattr(policy, "estimator", None),
                         episode_seconds=protocol.burn_in_seconds + protocol.episode_seconds,
                         **kwargs)
     core = HalfCarCore(cfg, n)
@@ -264,7 +273,8 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
         out["power_abs"][i] = float(np.mean(np.sum(np.abs(u * dd), axis=1)))
         out["terminated"][i] = float(terminated[i])
     result: dict[str, Any] = {"metrics": out, "cell": np.asarray(cell_idx), "dt": dt,
-                              "observation": mode, "rattle_space": cfg.rattle_space}
+                              "observation": mode, "estimator": cfg.estimator,
+                              "rattle_space": cfg.rattle_space}
     if keep_traces:
         result["seat_acc"] = np.where(valid, rec_a[:, :, SEAT], np.nan)
     return result
@@ -294,16 +304,18 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
             if name in SEMI_ACTIVE_CONTROLLERS:
                 keys += ("damper_min", "damper_max")
             kw = {k: protocol_kwargs[k] for k in keys if k in protocol_kwargs}
-            if name.endswith("-ica"):
-                resolve_estimator("ica")
-            out[name] = make_controller(name, **kw)
+            ctrl = make_controller(name, **kw)
+            if ctrl.estimator is not None:
+                estimator_factory(ctrl.estimator)  # available, or a ValueError now
+            out[name] = ctrl
             continue
         path = Path(name)
         if not (path / "config.json").exists() and (SHIPPED_DIR / name / "config.json").exists():
             path = SHIPPED_DIR / name
         if (path / "config.json").exists():
             agent = load_agent(path)
-            resolve_estimator(agent.observation)
+            if agent.estimator is not None:
+                estimator_factory(agent.estimator)
             label = name if path.parent == SHIPPED_DIR else agent.name
             out[label] = agent
             continue
@@ -347,6 +359,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the evaluated vehicle (VehicleParams.<name>())")
     parser.add_argument("--randomise", action="store_true",
                         help="a vehicle of its own per episode (params_distribution=\"default\")")
+    parser.add_argument("--noise-free", action="store_true",
+                        help="exact sensors and speed (default: the registered id's "
+                             "measurement, sensor noise x1 and the odometry-like speed)")
     parser.add_argument("--no-plots", action="store_true")
     return parser
 
@@ -357,11 +372,6 @@ def default_controllers(actuation: str = "active") -> list[str]:
     if actuation == "semi_active":
         return list(SEMI_ACTIVE_CONTROLLERS)
     names = list(DEFAULT_CONTROLLERS)
-    try:
-        resolve_estimator("ica")
-        names.append("lqr-preview-ica")
-    except NotImplementedError:
-        pass
     for p in sorted(SHIPPED_DIR.glob("*")):
         if (p / "config.json").exists():
             names.append(p.name)
@@ -383,6 +393,8 @@ def protocol_from_args(args: argparse.Namespace) -> Protocol:
         "params": vehicle_params(args.vehicle)}
     if args.randomise:
         env_kwargs["params_distribution"] = "default"
+    if args.noise_free:
+        env_kwargs.update(sensor_noise=0.0, speed_bias_range=0.0, speed_noise=0.0)
     return Protocol(classes=tuple(parse_road_classes(args.classes)), speeds=tuple(speeds),
                     events=tuple(parse_events(args.events)), episodes=args.episodes,
                     seed=args.seed, episode_seconds=args.episode_seconds,

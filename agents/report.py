@@ -32,15 +32,24 @@ def _fmt(mean: float, ci: float, pct: bool = False, digits: int = 3) -> str:
     return f"{mean:.{digits}g} ± {ci:.2g}"
 
 
+def _obs_label(res: dict[str, Any]) -> str:
+    """The observation mode, with the estimator that made an estimated preview."""
+    est = res.get("estimator")
+    return f"{res['observation']} ({est})" if isinstance(est, str) else res["observation"]
+
+
 def format_table(results: dict[str, dict[str, Any]], protocol: Protocol) -> str:
     """Markdown summary: protocol averages, changes against the references, the goal."""
     n_cells = len(protocol.cells())
     comps = compare(results, protocol)
+    m = protocol.measurement()
     lines = [
         f"Protocol: classes {','.join(protocol.classes)}, speeds "
         f"{','.join(f'{s:g}' for s in protocol.speeds)} m/s, events {','.join(protocol.events)}; "
         f"{protocol.episodes} episode(s) of {protocol.episode_seconds:g} s per cell, "
-        f"evaluation seed {protocol.seed}; mean over cells (95 % CI).",
+        f"evaluation seed {protocol.seed}; sensor noise x{m['sensor_noise']:g}, measured "
+        f"speed with a per-drive bias within +-{100 * m['speed_bias_range']:g} % and "
+        f"{100 * m['speed_noise']:g} % noise per step; mean over cells (95 % CI).",
         "",
         "| controller | obs | seat a_w (m/s²) | seat VDV | tyre load RMS | travel max (m) | "
         "over rattle | lift-off | force RMS (N) | terminated |",
@@ -49,7 +58,7 @@ def format_table(results: dict[str, dict[str, Any]], protocol: Protocol) -> str:
     for name, res in results.items():
         vals = {m: protocol_mean(res, m, n_cells) for m in res["metrics"]}
         lines.append(
-            f"| {name} | {res['observation']} | {vals['seat_a_w']:.3f} | {vals['seat_vdv']:.3f}"
+            f"| {name} | {_obs_label(res)} | {vals['seat_a_w']:.3f} | {vals['seat_vdv']:.3f}"
             f" | {vals['tyre_load_rms']:.3f} | {vals['travel_max']:.3f} | "
             f"{100 * vals['travel_over']:.1f} % | {100 * vals['lift_off']:.2f} % | "
             f"{vals['force_rms']:.0f} | {100 * vals['terminated']:.0f} % |")

@@ -10,8 +10,9 @@ protocol's cells (:meth:`agents.evaluate.Protocol.cells`).
   per cell, and the protocol average as the mean of the cell means with the stratified CI,
   :func:`paired_change`.
 * References of :func:`compare`: passive, and the best classical controller (lowest
-  protocol-average seat a_w) among those with at most the same information (blind <= ica <=
-  oracle: an agent with more information could run the weaker controller itself),
+  protocol-average seat a_w) among those with at most the same information (blind <=
+  estimated <= oracle: an agent with more information could run the weaker controller
+  itself; every estimator's preview counts as estimated),
   :func:`best_classical`.
 """
 
@@ -30,7 +31,7 @@ if TYPE_CHECKING:
 __all__ = ["INFO_ORDER", "best_classical", "ci95", "compare", "paired_change",
            "protocol_mean", "summarise"]
 
-INFO_ORDER = {"blind": 0, "ica": 1, "oracle": 2}
+INFO_ORDER = {"blind": 0, "estimated": 1, "oracle": 2}
 """Information of each observation mode, least first."""
 
 
@@ -54,6 +55,7 @@ def summarise(results: dict[str, dict[str, Any]], protocol: Protocol) -> list[di
         for ci, (c, s, e) in enumerate(cells):
             sel = res["cell"] == ci
             row: dict[str, Any] = {"controller": name, "observation": res["observation"],
+                                   "estimator": res.get("estimator") or "",
                                    "road_class": c, "speed": s, "event": e,
                                    "episodes": int(sel.sum())}
             for m, values in res["metrics"].items():
@@ -114,7 +116,7 @@ def compare(results: dict[str, dict[str, Any]], protocol: Protocol) -> list[dict
     travel max the paired mean change and its 95 % half-width (fractions), plus the
     per-cell changes of seat a_w (``cells``). References: ``passive``, the best classical
     controller with at most the same information, and, for trained agents of the
-    ``ica``/``oracle`` mode, the trained ``blind`` agents.
+    ``estimated``/``oracle`` mode, the trained ``blind`` agents.
     """
     n_cells = len(protocol.cells())
     rows = []

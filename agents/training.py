@@ -30,6 +30,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from road_env.config import OBSERVATIONS, resolve_observation
 from road_env.road import ROAD_CLASSES
 
 __all__ = [
@@ -62,7 +63,8 @@ __all__ = [
 ]
 
 ALGOS = ("sac", "td3", "ppo")
-OBSERVATIONS = ("blind", "oracle", "ica")
+# OBSERVATIONS (road_env.config): "blind", "oracle", "estimated", and "ica", the estimated
+# mode with the paper's ICA.
 VEHICLES = ("paper", "typical_passenger_car")  # constructors of road_env.VehicleParams
 EVENT_NAMES = ("none", "bump", "pothole")
 TRAIN_SEED_RANGE = (0, 2**30)
@@ -173,27 +175,24 @@ def parse_events(value: str | Sequence[str]) -> list[str]:
     return out
 
 
-def resolve_estimator(observation: str) -> Callable[..., Any] | None:
-    """The RoadEstimator factory the observation mode needs (None for blind/oracle).
+def resolve_estimator(observation: str, estimator: str | None = None) -> str | None:
+    """The registered name of the road estimator that ``observation`` runs (None for blind
+    and oracle; :func:`road_env.config.resolve_observation`), checked to be available.
 
     Raises
     ------
     ValueError
-        Unknown mode.
-    NotImplementedError
-        ``"ica"`` while ``estimators.online.OnlineRoadEstimator`` does not exist yet.
+        Unknown mode, a combination the environment rejects, or an estimator that is not
+        registered (lists the available ones).
     """
     if observation not in OBSERVATIONS:
         raise ValueError(f"observation {observation!r} is unknown; allowed: {list(OBSERVATIONS)}")
-    if observation != "ica":
-        return None
-    try:
-        from estimators.online import OnlineRoadEstimator
-    except ImportError as exc:
-        raise NotImplementedError(
-            "observation 'ica' needs estimators.online.OnlineRoadEstimator, which is not "
-            f"available ({exc})") from exc
-    return OnlineRoadEstimator
+    _, name = resolve_observation(observation, estimator)
+    if name is not None:
+        from road_env.estimator import resolve_estimator as factory_of
+
+        factory_of(name)
+    return name
 
 
 def vehicle_params(name: str) -> Any:
@@ -264,11 +263,10 @@ class FixedRoadsWrapper(gym.Wrapper):
 
 def env_kwargs_for(observation: str, episode_seconds: float = 10.0,
                    **extra: Any) -> dict[str, Any]:
-    """Keyword arguments of ``gym.make("road_env/HalfCar-v0", ...)`` for a mode."""
+    """Keyword arguments of ``gym.make("road_env/HalfCar-v0", ...)`` for a mode (the
+    environment resolves the mode's estimator; ``extra`` may name another, ``estimator=``)."""
+    resolve_estimator(observation, extra.get("estimator"))
     kwargs: dict[str, Any] = {"observation": observation, "episode_seconds": episode_seconds}
-    estimator = resolve_estimator(observation)
-    if estimator is not None:
-        kwargs["estimator"] = estimator
     kwargs.update(extra)
     return kwargs
 
@@ -313,9 +311,11 @@ class TrainedAgent:
     """A trained SB3 agent loaded from its directory, with the controllers' interface.
 
     The directory holds ``model.zip`` (or ``best_model.zip``) and ``config.json`` written
-    by ``train.py``; ``observation`` and ``preview_steps`` come from the config, and
+    by ``train.py``; ``observation`` (the mode), ``estimator`` (the road estimator of the
+    estimated mode, None otherwise) and ``preview_steps`` come from the config, and
     ``predict`` rejects an observation of another length with a ValueError; ``actuation``
-    is the environment's it was trained on.
+    is the environment's it was trained on. A config whose observation is ``"ica"`` must
+    name its estimator (``"estimator"``, as train.py writes it): ValueError otherwise.
     """
 
     def __init__(self, path: str | Path, model_file: str | None = None) -> None:
@@ -325,9 +325,17 @@ class TrainedAgent:
             raise ValueError(f"{path} is not an agent directory: no config.json")
         self.config = json.loads(cfg_path.read_text())
         self.path = path
-        self.observation = self.config["observation"]
-        self.preview_steps = int(self.config.get("env_kwargs", {}).get("preview_steps", 10))
-        self.actuation = self.config.get("env_kwargs", {}).get("actuation", "active")
+        env_kwargs = self.config.get("env_kwargs", {})
+        observation = self.config["observation"]
+        estimator = self.config.get("estimator", env_kwargs.get("estimator"))
+        if observation == "ica" and estimator is None:
+            raise ValueError(
+                f"{cfg_path} says observation 'ica' without an estimator; observation 'ica' "
+                f"runs estimator 'paper_ica': add \"estimator\" to the config (an agent trained "
+                f"on the wheel_eom_delay preview has observation 'estimated')")
+        self.observation, self.estimator = resolve_observation(observation, estimator)
+        self.preview_steps = int(env_kwargs.get("preview_steps", 10))
+        self.actuation = env_kwargs.get("actuation", "active")
         from agents.baselines import obs_dim
 
         self.obs_dim = obs_dim(self.observation, self.preview_steps)

@@ -6,7 +6,7 @@ Run with ``python benchmarks/estimator_speed.py [--estimator NAME] [--batch N]``
   env does, amortised over a 60 s episode of recorded noisy samples, so the periodic
   refits are included), and per member for a batch of ``--batch`` (1024) updated together
   (amortised over the first 20 s, which include the warm-up's solves and delay moves);
-* the single env's steps/s with ``observation="ica"`` (this estimator) and with
+* the single env's steps/s with ``observation="estimated"`` (this estimator) and with
   ``"blind"`` (same road, noise and zero actions), and their ratio (target >= 0.5).
 
 Each figure is the best of ``--repeats`` timed runs, alternated between the two env modes.
@@ -67,7 +67,7 @@ def estimator_us(name: str, sens: np.ndarray, force: np.ndarray, n_envs: int,
 
 
 def env_rate(observation: str, steps: int, name: str) -> float:
-    kw = {"estimator": name} if observation == "ica" else {}
+    kw = {"estimator": name} if observation == "estimated" else {}
     env = HalfCarEnv(observation=observation, road_class="C", speed=25.0,
                      episode_seconds=steps * DT, sensor_noise=1.0, **kw)
     env.reset(seed=0)
@@ -87,18 +87,18 @@ def main() -> None:
     args = parser.parse_args()
     sens, force = _record(60.0)
     estimator_us(args.estimator, sens[:50], force[:50], 1, 1)  # compile / load the kernels
-    env_rate("ica", 10, args.estimator)
+    env_rate("estimated", 10, args.estimator)
     one = estimator_us(args.estimator, sens, force, 1, args.repeats)
     batch = estimator_us(args.estimator, sens[:2000], force[:2000], args.batch, 1)
-    rates = {"blind": 0.0, "ica": 0.0}
+    rates = {"blind": 0.0, "estimated": 0.0}
     for _ in range(args.repeats):
         for mode in rates:
             rates[mode] = max(rates[mode], env_rate(mode, args.steps, args.estimator))
     print(f"estimator {args.estimator}")
     print(f"estimator update, n_envs=1:   {one:7.2f} us per update (target <= 20)")
     print(f"estimator update, n_envs={args.batch}: {batch:7.2f} us per member and update")
-    print(f"env steps/s: blind {rates['blind']:9.0f}   ica {rates['ica']:9.0f}   "
-          f"ratio ica/blind {rates['ica'] / rates['blind']:.2f} (target >= 0.5)")
+    print(f"env steps/s: blind {rates['blind']:9.0f}   estimated {rates['estimated']:9.0f}   "
+          f"ratio estimated/blind {rates['estimated'] / rates['blind']:.2f} (target >= 0.5)")
 
 
 if __name__ == "__main__":

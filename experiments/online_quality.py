@@ -6,7 +6,7 @@ classes A-E, 10-30 m/s, on a passive car and under control. This command measure
 
 Protocol (one episode per cell, nothing tuned per cell)
 -------------------------------------------------------
-* Environment: :class:`road_env.half_car_env.HalfCarEnv` with ``observation="ica"``,
+* Environment: :class:`road_env.half_car_env.HalfCarEnv` with ``observation="estimated"``,
   ``estimator=`` the ``--estimator`` name (default ``"wheel_eom_delay"``, its defaults), the
   reset option ``speed_bias`` of ``--speed-bias`` if given, the given
   ``road_class``, ``speed``, ``sensor_noise`` (1.0 = the nominal noise) and
@@ -26,7 +26,7 @@ Protocol (one episode per cell, nothing tuned per cell)
   :func:`estimators.identification.score` used by ``python -m experiments.compare``. The
   estimate is scored in its own sign and scale (no alignment): the relative error is
   ``100 ||band(h) - band(h_hat)|| / ||band(h)||`` in percent.
-* Policies, all fed the ``"ica"`` observation:
+* Policies, all fed the ``"estimated"`` observation:
 
   ``passive``
       zero action.
@@ -161,7 +161,7 @@ def run_episode(
     speed_bias: float | None = None,
     randomise: bool = False,
 ) -> dict[str, Any]:
-    """Run one ``"ica"`` episode and record the true and estimated road every step.
+    """Run one ``"estimated"`` episode and record the true and estimated road every step.
 
     Parameters
     ----------
@@ -199,7 +199,7 @@ def run_episode(
     from road_env.half_car_env import HalfCarEnv
 
     start = time.perf_counter()
-    env = HalfCarEnv(params=params, observation="ica", estimator=estimator,
+    env = HalfCarEnv(params=params, observation="estimated", estimator=estimator,
                      road_class=road_class, speed=speed, sensor_noise=sensor_noise,
                      episode_seconds=episode_seconds,
                      params_distribution="default" if randomise else None)

@@ -1,12 +1,12 @@
 # The paper-scale study (docs/sweeps.md has its cost): 3 algorithms x 3 observation modes
-# (blind, estimated = ica, oracle) x 2 vehicles x 5 seeds = 90 trials of 120k steps
+# (blind, estimated, oracle) x 2 vehicles x 5 seeds = 90 trials of 120k steps
 # (the budget of the shipped agents, docs/evaluation.md).
 # On a cluster: python -m agents.sweep sweeps/study.yaml --storage /shared/sweep-study --address auto
 name: study
 timesteps: 120000
 grid:
   algo: [sac, td3, ppo]
-  observation: [blind, ica, oracle]
+  observation: [blind, estimated, oracle]
   vehicle: [paper, typical_passenger_car]
   seed: [0, 1, 2, 3, 4]
 train:

@@ -40,7 +40,7 @@ def test_predict_single_and_batched(name):
 @pytest.mark.parametrize("name", [n for n in NAMES if n != "passive"])
 def test_wrong_mode_is_rejected(name):
     ctrl = make_controller(name)
-    for mode in ("blind", "ica", "oracle"):
+    for mode in ("blind", "estimated", "oracle"):
         if mode == ctrl.observation:
             continue
         with pytest.raises(ValueError, match=f"needs the '{ctrl.observation}' observation"):
@@ -48,8 +48,24 @@ def test_wrong_mode_is_rejected(name):
 
 
 def test_preview_controller_refuses_blind_mode():
-    with pytest.raises(ValueError, match="'oracle' or 'ica'"):
+    with pytest.raises(ValueError, match="'oracle', 'estimated' or 'ica', got 'blind'"):
         make_controller("lqr-preview", observation="blind")
+
+
+@pytest.mark.parametrize(("name", "mode", "estimator"), [
+    ("lqr-preview", "oracle", None),
+    ("lqr-preview-estimated", "estimated", "wheel_eom_delay"),
+    ("lqr-preview-ica", "estimated", "paper_ica"),
+    ("lqr", "blind", None),
+])
+def test_controller_names_say_which_estimator_runs(name, mode, estimator):
+    ctrl = make_controller(name)
+    assert (ctrl.observation, ctrl.estimator) == (mode, estimator)
+
+
+def test_a_blind_controller_refuses_an_estimator():
+    with pytest.raises(ValueError, match="estimator='paper_ica' runs only with"):
+        make_controller("passive", estimator="paper_ica")
 
 
 def test_filter_state_kept_and_reset_on_episode_start():
@@ -117,11 +133,14 @@ def test_active_control_lowers_seat_a_w(fixed_road_results, name):
     assert np.all(active < 0.7 * passive)
 
 
-def test_lqr_preview_runs_on_ica():
+@pytest.mark.parametrize(("name", "estimator"), [("lqr-preview-estimated", "wheel_eom_delay"),
+                                               ("lqr-preview-ica", "paper_ica")])
+def test_lqr_preview_runs_on_the_estimated_preview(name, estimator):
     protocol = Protocol(classes=("C",), speeds=(20.0,), events=("none",), episodes=1,
                         episode_seconds=0.5)
-    res = rollout(make_controller("lqr-preview-ica"), protocol)
+    res = rollout(make_controller(name), protocol)
     assert np.isfinite(res["metrics"]["seat_a_w"]).all()
+    assert (res["observation"], res["estimator"]) == ("estimated", estimator)
 
 
 def test_semi_active_controllers_command_coefficients():

@@ -70,3 +70,49 @@ def test_same_seed_same_roads():
     b = rollout(make_controller("hybrid"), p)["metrics"]["seat_a_w"]
     c = rollout(make_controller("hybrid"), Protocol(**{**p.__dict__, "seed": 4}))
     assert (a == b).all() and (a != c["metrics"]["seat_a_w"]).all()
+
+
+def test_the_protocol_measures_like_the_registered_id():
+    from road_env.config import REGISTERED_MEASUREMENT
+
+    assert Protocol().measurement() == REGISTERED_MEASUREMENT
+    quiet = {"sensor_noise": 0.0, "speed_bias_range": 0.0, "speed_noise": 0.0}
+    assert Protocol(env_kwargs=dict(quiet)).measurement() == quiet
+    cell = {"classes": ("C",), "speeds": (20.0,), "events": ("none",), "episodes": 2,
+            "episode_seconds": 0.5}
+    noisy, exact = Protocol(**cell), Protocol(**cell, env_kwargs=dict(quiet))
+    # The noise reaches a controller that reads the sensors, and not the physics.
+    for name, same in (("passive", True), ("hybrid", False)):
+        a = rollout(make_controller(name), noisy)["metrics"]["seat_a_w"]
+        b = rollout(make_controller(name), exact)["metrics"]["seat_a_w"]
+        assert (a == b).all() == same
+
+
+def test_results_state_the_measurement_and_the_estimator(tmp_path):
+    args = ["--out", str(tmp_path), "--no-plots", *SHORT]
+    assert main(["--controllers", "lqr-preview-ica", *args]) == 0
+    text = (tmp_path / "results.md").read_text()
+    assert "sensor noise x1, measured speed with a per-drive bias within +-2 % and 0.5 %" in text
+    assert "| lqr-preview-ica | estimated (paper_ica) |" in text
+    assert main(["--controllers", "passive", "--noise-free", *args]) == 0
+    assert "sensor noise x0, measured speed with a per-drive bias within +-0 % and 0 %" in (
+        tmp_path / "results.md").read_text()
+
+
+def test_the_shipped_estimated_agent_loads_with_its_estimator(tmp_path):
+    import json
+    import shutil
+
+    from agents.evaluate import SHIPPED_DIR, resolve_controllers
+    from agents.training import load_agent
+
+    agent = resolve_controllers(["sac-estimated"])["sac-estimated"]
+    assert (agent.observation, agent.estimator) == ("estimated", "wheel_eom_delay")
+    copy = tmp_path / "agent"
+    shutil.copytree(SHIPPED_DIR / "sac-estimated", copy)
+    cfg = json.loads((copy / "config.json").read_text())
+    cfg["observation"] = "ica"
+    del cfg["estimator"]
+    (copy / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ValueError, match="observation 'ica' without an estimator"):
+        load_agent(copy)

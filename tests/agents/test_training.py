@@ -158,3 +158,10 @@ def test_final_evaluation_and_overwrite(tmp_path, capsys):
     assert "already holds a run" in capsys.readouterr().err
     argv[argv.index("--final-eval-episodes") + 1] = "0"
     assert train.main([*argv, "--overwrite"]) == 0
+
+
+@pytest.mark.parametrize(("observation", "estimator"), [
+    ("blind", None), ("oracle", None), ("estimated", "wheel_eom_delay"), ("ica", "paper_ica")])
+def test_the_run_config_names_the_estimator_that_runs(observation, estimator):
+    cfg = train.config_from_options({"observation": observation})
+    assert (cfg["observation"], cfg["estimator"]) == (observation, estimator)
