@@ -1,8 +1,9 @@
 """``python -m experiments.semi_active``: semi-active skyhook against a passive damper at the
 same mean coefficient.
 
-On the evaluation protocol of :mod:`agents.evaluate` (its cells, burn-in and held-out road
-seeds) with ``actuation="semi_active"``: the clipped continuous skyhook
+On the evaluation protocol of :mod:`agents.evaluate` (its cells, burn-in, held-out road
+seeds and the registered id's measurement: sensor noise x1, the odometry-like speed) with
+``actuation="semi_active"``: the clipped continuous skyhook
 (:class:`agents.baselines.SemiSkyhook`), then a fixed damper
 (:class:`agents.baselines.FixedDamper`) at the skyhook's mean commanded coefficient over the
 scored part of its episodes, and the dampers at the range's bounds. Reports seat a_w, tyre
@@ -64,7 +65,8 @@ def run(vehicle: str = "typical_passenger_car", episodes: int = 5, seed: int = 0
         results[name] = rollout(FixedDamper(at=at, damper_min=lo, damper_max=hi,
                                             params=params), protocol)
     out = {"vehicle": vehicle, "passive_dampers": passive_dampers, "episodes": episodes,
-           "seed": seed, "cells": n_cells, "damper_range": [lo, hi],
+           "seed": seed, "cells": n_cells, "measurement": protocol.measurement(),
+           "damper_range": [lo, hi],
            "skyhook_mean_coefficient": mean_c,
            "protocol_means": {name: {m: protocol_mean(r, m, n_cells) for m in METRICS}
                               for name, r in results.items()},
@@ -77,10 +79,14 @@ def run(vehicle: str = "typical_passenger_car", episodes: int = 5, seed: int = 0
 
 def markdown(res: dict) -> str:
     """The results as a markdown report."""
+    meas = res["measurement"]
     lines = [f"# Semi-active skyhook against a passive damper ({res['vehicle']}"
              f"{'' if res['passive_dampers'] else ', its own dampers removed'})", "",
              f"Protocol: {res['cells']} cells x {res['episodes']} episodes, seed "
-             f"{res['seed']}; damper range {res['damper_range'][0]:.0f}-"
+             f"{res['seed']}; sensor noise x{meas['sensor_noise']:g}, measured speed with a "
+             f"per-drive bias within +-{100 * meas['speed_bias_range']:g} % and "
+             f"{100 * meas['speed_noise']:g} % noise per step; damper range "
+             f"{res['damper_range'][0]:.0f}-"
              f"{res['damper_range'][1]:.0f} N s/m; the skyhook's mean coefficient "
              f"{res['skyhook_mean_coefficient']:.0f} N s/m.", "",
              "| controller | seat a_w (m/s^2) | tyre load RMS | max travel (m) |",
