@@ -16,10 +16,12 @@ from road_env.observation import BODY_ACC_SCALE, DEFLECTION_SCALE
 def run(road_class: str = "C", speed: float = 20.0, seconds: float = 10.0, seed: int = 0
         ) -> dict[str, float]:
     """Drive the paper's car passively; returns the seat comfort report and travel figures."""
-    # control_dt = sim_dt = 1 ms so that the seat acceleration is recorded at 1 kHz.
+    # control_dt = sim_dt = 1 ms so that the seat acceleration is recorded at 1 kHz; exact
+    # sensors, so that the report is of the car's true motion.
     env = gym.make("road_env/HalfCar-v0", road_class=road_class, speed=speed,
                    episode_seconds=seconds, control_dt=1e-3, observation="blind",
-                   max_episode_steps=round(seconds / 1e-3))
+                   max_episode_steps=round(seconds / 1e-3), sensor_noise=0.0,
+                   speed_bias_range=0.0, speed_noise=0.0)
     obs, _ = env.reset(seed=seed)
     seat, travel, reward = [obs[6] * BODY_ACC_SCALE], [obs[:2] * DEFLECTION_SCALE], 0.0
     while True:
