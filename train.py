@@ -76,7 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--algo", default="ppo", help=f"one of {list(ALGOS)}")
     p.add_argument("--hyperparams", default=None, metavar="FILE",
                    help="rl-zoo3 hyperparameter file (default hyperparams/ALGO.yml)")
-    p.add_argument("--observation", default="blind", help=f"one of {list(OBSERVATIONS)}")
+    p.add_argument("--observation", default="blind",
+                   help=f"one of {list(OBSERVATIONS)} (ica: the estimated preview of the "
+                        f"paper's ICA, paper_ica; estimated: of wheel_eom_delay)")
     p.add_argument("--vehicle", default="paper", help=f"one of {list(VEHICLES)}")
     p.add_argument("--road-classes", default=None,
                    help=f"ISO 8608 classes, A-H (default: the recipe's, else "
@@ -195,7 +197,7 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         if args.observation not in OBSERVATIONS:
             raise ValueError(
                 f"--observation {args.observation!r} is unknown; allowed: {list(OBSERVATIONS)}")
-        resolve_estimator(args.observation)
+        estimator = resolve_estimator(args.observation)
         if args.vehicle not in VEHICLES:
             raise ValueError(f"--vehicle {args.vehicle!r} is unknown; allowed: {list(VEHICLES)}")
         if args.actuation not in ACTUATIONS:
@@ -215,10 +217,11 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         seeds = train_seeds(args.seed, recipe.n_envs)
         if not args.episode_seconds > 0:
             raise ValueError(f"--episode-seconds must be positive, got {args.episode_seconds}")
-    except (ValueError, NotImplementedError) as exc:
+    except ValueError as exc:
         _fail(parser, str(exc))
     return {
-        "algo": args.algo, "observation": args.observation, "vehicle": args.vehicle,
+        "algo": args.algo, "observation": args.observation, "estimator": estimator,
+        "vehicle": args.vehicle,
         "roads": roads, "hyperparams_file": source, "hyperparams": entry,
         "timesteps": recipe.n_timesteps, "n_envs": recipe.n_envs, "vec_env": args.vec_env,
         "seed": args.seed, "train_seeds": seeds, "episode_seconds": args.episode_seconds,
@@ -380,7 +383,10 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
     from agents.training import env_kwargs_for, vehicle_params
     from agents.vec_env import HalfCarVecEnv, VecRoadScaledReward
 
-    env_kwargs = env_kwargs_for(cfg["observation"], **cfg["env_kwargs"],
+    extra = dict(cfg["env_kwargs"])
+    if cfg.get("estimator") is not None:
+        extra.setdefault("estimator", cfg["estimator"])
+    env_kwargs = env_kwargs_for(cfg["observation"], **extra,
                                 params=vehicle_params(cfg.get("vehicle", "paper")))
     n = cfg["n_envs"]
     seeds = train_seeds(cfg["seed"] + seed_offset, n)
@@ -524,8 +530,8 @@ def main(argv: list[str] | None = None) -> int:
                 _fail(parser, f"--timesteps must be >= 1, got {args.timesteps}")
             cfg["timesteps"] = args.timesteps
         try:
-            resolve_estimator(cfg["observation"])
-        except NotImplementedError as exc:
+            resolve_estimator(cfg["observation"], cfg.get("estimator"))
+        except ValueError as exc:
             _fail(parser, str(exc))
     else:
         cfg = validate(args, parser)

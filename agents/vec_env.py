@@ -6,8 +6,8 @@ finished sub-env within the step and reports the last observation as
 ``infos[i]["terminal_observation"]`` (and ``infos[i]["TimeLimit.truncated"]`` for a time
 limit). :class:`HalfCarVecEnv` runs :class:`road_env.vector_env.HalfCarVectorEnv` with
 ``autoreset_mode=SAME_STEP`` and speaks that API, so that it equals SB3's ``DummyVecEnv`` of
-single ``HalfCarEnv`` s (seeded ``seed + i``) step for step, episode ends included, at the
-speed of the batch. ``VecMonitor`` records its episodes.
+single envs of ``gym.make("road_env/HalfCar-v0")`` (seeded ``seed + i``) step for step,
+episode ends included, at the speed of the batch. ``VecMonitor`` records its episodes.
 
 With ``draws`` (:class:`agents.training.RoadDraws`), every sub-env draws the road class,
 speed and event of each of its drives, ``episodes_per_drive`` episodes long, as
@@ -30,6 +30,7 @@ from agents.training import (
     draws_generator,
     road_reward_scale,
 )
+from road_env.config import REGISTERED_KWARGS
 from road_env.reward import REWARD_TERMS
 from road_env.vector_env import HalfCarVectorEnv
 
@@ -51,7 +52,10 @@ class HalfCarVecEnv(VecEnv):
         Fixed roads, one per sub-env: every ``reset`` begins them again (validation, as
         :class:`agents.training.FixedRoadsWrapper`).
     **env_kwargs
-        Keyword arguments of :class:`road_env.half_car_env.HalfCarEnv`.
+        Keyword arguments of ``gym.make("road_env/HalfCar-v0")``: those of
+        :class:`road_env.half_car_env.HalfCarEnv`, the registered settings
+        (:data:`road_env.config.REGISTERED_KWARGS`: sensor noise, measured speed, warm-up,
+        estimated preview) where not given.
 
     ``infos[i]`` holds ``reward_terms`` (dict of floats), ``newton_iterations``, and, where
     the sub-env ended in this step, ``terminal_observation`` and ``TimeLimit.truncated``
@@ -70,7 +74,7 @@ class HalfCarVecEnv(VecEnv):
         self.draws = draws
         self.episodes_per_drive = check_episodes_per_drive(episodes_per_drive)
         self.venv = HalfCarVectorEnv(num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
-                                     **env_kwargs)
+                                     **{**REGISTERED_KWARGS, **env_kwargs})
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None

@@ -2,24 +2,26 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
+import road_env  # noqa: F401  (registers the id)
 from agents.training import RoadDraws, make_env
 from agents.vec_env import HalfCarVecEnv
-from road_env.half_car_env import HalfCarEnv
 
 
 @pytest.mark.parametrize("kwargs", [
     {"observation": "oracle", "road_class": "C", "episode_seconds": 0.3},
     # terminations (new drives) among truncations (continued drives)
-    {"observation": "blind", "road_class": "E", "episode_seconds": 0.5, "bump_stop": 0.03},
+    {"observation": "blind", "road_class": "E", "episode_seconds": 0.5, "bump_stop": 0.03,
+     "warmup_seconds": 0.0},
 ])
 def test_batched_vec_env_equals_dummy_vec_env_step_for_step(kwargs):
     n, steps = 4, 120
     batched = HalfCarVecEnv(n, **kwargs)
-    dummy = DummyVecEnv([lambda: HalfCarEnv(**kwargs) for _ in range(n)])
+    dummy = DummyVecEnv([lambda: gym.make("road_env/HalfCar-v0", **kwargs) for _ in range(n)])
     batched.seed(5)
     dummy.seed(5)
     np.testing.assert_array_equal(batched.reset(), dummy.reset())
