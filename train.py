@@ -65,6 +65,7 @@ _VALIDATION_CELLS = [("A", 10.0, "none"), ("C", 20.0, "bump"), ("E", 30.0, "none
                      ("C", 10.0, "pothole"), ("E", 20.0, "bump"), ("A", 30.0, "pothole")]
 _ROADS = "agents.training.RandomRoadWrapper"
 _SCALED = "agents.training.RoadScaledReward"
+_FEATURES = "agents.features.MountVelocityWrapper"
 _ROAD_DEFAULTS = {"classes": "A,B,C,D,E", "speeds": "10:30", "events": "none,bump,pothole",
                   "episodes_per_drive": 1}
 
@@ -380,28 +381,30 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
         VecNormalize,
     )
 
-    from agents.training import env_kwargs_for, vehicle_params
-    from agents.vec_env import HalfCarVecEnv, VecRoadScaledReward
+    from agents.training import env_kwargs_for, vehicle_settings
+    from agents.vec_env import HalfCarVecEnv, VecMountVelocity, VecRoadScaledReward
 
     extra = dict(cfg["env_kwargs"])
     if cfg.get("estimator") is not None:
         extra.setdefault("estimator", cfg["estimator"])
-    env_kwargs = env_kwargs_for(cfg["observation"], **extra,
-                                params=vehicle_params(cfg.get("vehicle", "paper")))
+    env_kwargs = env_kwargs_for(cfg["observation"],
+                                **{**vehicle_settings(cfg.get("vehicle", "paper")), **extra})
     n = cfg["n_envs"]
     seeds = train_seeds(cfg["seed"] + seed_offset, n)
     roads = dict(cfg["roads"])
     per_drive = roads.pop("episodes_per_drive")
     draws = RoadDraws.parse(**roads)
     scaled = recipe.wrapper_kwargs(_SCALED) is not None
-    if cfg.get("vec_env", "batched") == "batched":
+    features = recipe.wrapper_kwargs(_FEATURES) is not None
+    batched = cfg.get("vec_env", "batched") == "batched"
+    if batched:
         venv = VecMonitor(HalfCarVecEnv(n, draws=draws, episodes_per_drive=per_drive,
                                         **env_kwargs))
         if scaled:
             venv = VecRoadScaledReward(venv)
     else:
         factories = [make_env(env_kwargs, draws=draws, episodes_per_drive=per_drive, seed=s,
-                              scaled_reward=scaled) for s in seeds]
+                              scaled_reward=scaled, features=features) for s in seeds]
         venv = (SubprocVecEnv(factories) if cfg["vec_env"] == "subproc"
                 else DummyVecEnv(factories))
     venv.seed(seeds[0])
@@ -415,8 +418,13 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
         # level by level).
         eval_env = HalfCarVecEnv(len(fixed), roads=fixed, **env_kwargs)
         eval_env = VecMonitor(VecRoadScaledReward(eval_env) if scaled else eval_env)
+        if features:
+            dt = venv.unwrapped.venv.config.control_dt
+            venv = VecMountVelocity(venv, dt)
+            eval_env = VecMountVelocity(eval_env, dt)
     else:
-        eval_env = DummyVecEnv([make_env(env_kwargs, roads=fixed, scaled_reward=scaled)])
+        eval_env = DummyVecEnv([make_env(env_kwargs, roads=fixed, scaled_reward=scaled,
+                                         features=features)])
     if recipe.normalize is not None:
         if normalisation is not None and normalisation.exists():
             venv = VecNormalize.load(str(normalisation), venv)
@@ -496,15 +504,19 @@ def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
         resolve_controllers,
         write_results,
     )
+    from agents.training import vehicle_settings
 
+    vehicle = cfg.get("vehicle", "paper")
     env = {k: v for k, v in cfg["env_kwargs"].items()  # the run's actuation and vehicles
            if k in ("actuation", "params_distribution") and v is not None}
+    env.update(vehicle_settings(vehicle))
     controllers = resolve_controllers(default_controllers(env.get("actuation", "active")),
-                                      env) if compare else {}
-    agent = resolve_controllers([str(out)], env)
+                                      env, vehicle) if compare else {}
+    agent = resolve_controllers([str(out)], env, vehicle)
     controllers = {**controllers, **{f"this run ({k})": v for k, v in agent.items()}}
     protocol = Protocol(episodes=cfg["final_eval_episodes"], seed=cfg["eval_seed"],
-                        episode_seconds=cfg["episode_seconds"], env_kwargs=env)
+                        episode_seconds=cfg["episode_seconds"], env_kwargs=env,
+                        vehicle=vehicle)
     results = evaluate(controllers, protocol)
     cmd = (f"python -m agents.evaluate --controllers {','.join(n for n in controllers)} "
            f"--episodes {protocol.episodes} --seed {protocol.seed}")

@@ -62,6 +62,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.features import TAU
 from road_env.config import HalfCarConfig, resolve_observation
 from road_env.dynamics import linear_state_space
 from road_env.observation import (
@@ -85,6 +86,7 @@ __all__ = [
     "TUNED_GAINS_PATH",
     "Controller",
     "Passive",
+    "AddedDamping",
     "Skyhook",
     "Groundhook",
     "Hybrid",
@@ -255,6 +257,34 @@ class Passive(Controller):
         return np.zeros((obs.shape[0], 2))
 
 
+class AddedDamping(Controller):
+    """The actuators as a constant extra damper: ``u_i = -c_add dl_i'`` on the measured
+    deflection rate of each suspension (obs 2-3), clipped to ``max_force``.
+
+    The simplest reference a learned agent must beat: a passive damper of its own
+    coefficient added to the car's, tuned like the other controllers.
+
+    Observation: "blind" (12 values).
+
+    Parameters
+    ----------
+    c_add : float, default 3000.0
+        Added damping (N s/m) per suspension.
+    """
+
+    name = "added-damping"
+
+    def __init__(self, c_add: float = 3000.0, **kwargs: Any) -> None:
+        super().__init__("blind", **kwargs)
+        self.c_add = float(c_add)
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        return -self.c_add * self.sensors(obs)[:, _RATES] / self.max_force
+
+    def gains(self) -> dict[str, float]:
+        return {"c_add": self.c_add}
+
+
 class _VelocityFilter(Controller):
     """Absolute body and wheel velocities at the mounts from the blind observation.
 
@@ -264,7 +294,7 @@ class _VelocityFilter(Controller):
     wheel velocity is ``v_wi = v_bi - dl_i'`` with the measured deflection rate (obs 2-3).
     """
 
-    integrator_tau = 1.6  # [s]
+    integrator_tau = TAU  # [s], the learned agents' feature filter's (agents.features)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("blind", **kwargs)
@@ -713,6 +743,7 @@ class LQGPreview(LQG):
 # ---------------------------------------------------------------------- registry
 CONTROLLERS: dict[str, tuple[type[Controller], dict[str, Any]]] = {
     "passive": (Passive, {}),
+    "added-damping": (AddedDamping, {}),
     "skyhook": (Skyhook, {}),
     "groundhook": (Groundhook, {}),
     "hybrid": (Hybrid, {}),
@@ -731,20 +762,23 @@ SEMI_ACTIVE_CONTROLLERS = tuple(k for k, (cls, _) in CONTROLLERS.items()
 """The controllers of :data:`CONTROLLERS` that command damper coefficients."""
 
 
-def load_tuned_gains(path: Path | str | None = None) -> dict[str, dict[str, float]]:
-    """Tuned gains per controller name from ``tuned_gains.json`` ({} when absent).
+def load_tuned_gains(path: Path | str | None = None, vehicle: str = "paper"
+                     ) -> dict[str, dict[str, float]]:
+    """Tuned gains per controller name for ``vehicle`` from ``tuned_gains.json`` ({} when
+    absent).
 
-    The file is written by ``python -m agents.tuning``; it holds ``{"date": ..., "command":
-    ..., "gains": {name: {gain: value}}, ...}``.
+    The file is written by ``python -m agents.tuning``; it holds ``{"vehicles": {vehicle:
+    {"date": ..., "command": ..., "gains": {name: {gain: value}}, ...}}}``.
     """
     path = TUNED_GAINS_PATH if path is None else Path(path)
     if not path.exists():
         return {}
-    data = json.loads(path.read_text())
+    data = json.loads(path.read_text()).get("vehicles", {}).get(vehicle, {})
     return {k: dict(v) for k, v in data.get("gains", {}).items()}
 
 
-def make_controller(name: str, tuned: bool = True, **kwargs: Any) -> Controller:
+def make_controller(name: str, tuned: bool = True, vehicle: str = "paper",
+                    **kwargs: Any) -> Controller:
     """Build a classical controller by name, with the tuned gains when they exist.
 
     Parameters
@@ -752,8 +786,10 @@ def make_controller(name: str, tuned: bool = True, **kwargs: Any) -> Controller:
     name : str
         One of :data:`CONTROLLERS`.
     tuned : bool, default True
-        Use the gains of ``agents/tuned_gains.json`` (``lqr-preview*`` take those of
-        ``lqr``); otherwise the class defaults.
+        Use the gains tuned for ``vehicle`` in ``agents/tuned_gains.json`` (``lqr-preview*``
+        take those of ``lqr``); otherwise the class defaults.
+    vehicle : str, default "paper"
+        The benchmark vehicle the gains were tuned on (:data:`agents.training.VEHICLES`).
     **kwargs
         Passed to the class (``preview_steps``, ``control_dt``, ``max_force``, ``params``,
         gains); they override the tuned values.
@@ -768,7 +804,7 @@ def make_controller(name: str, tuned: bool = True, **kwargs: Any) -> Controller:
     cls, fixed = CONTROLLERS[name]
     args: dict[str, Any] = dict(fixed)
     if tuned:
-        gains = load_tuned_gains()
+        gains = load_tuned_gains(vehicle=vehicle)
         key = "lqr" if name.startswith("lqr") else name
         args.update(gains.get(key, {}))
     args.update(kwargs)

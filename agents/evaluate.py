@@ -35,6 +35,9 @@ Metrics per episode (from the true state at each control step):
   wheels; ``lift_off``: fraction of time a tyre would leave the road (dynamic force <=
   -static load);
 * ``force_rms`` (N) and ``power_abs`` (W, mean of ``|u_1 dl_1'| + |u_2 dl_2'|``);
+* ``return``: the environment's own reward summed over the scored window (the
+  registered weights; what the learned agents are trained on before any training-time
+  scaling);
 * ``terminated``: the episode hit the bump stop (metrics over the steps it ran).
 
 Statistics (:mod:`agents.statistics`): per controller and cell the mean and 95 %
@@ -67,7 +70,7 @@ from agents.training import (
     parse_road_classes,
     parse_speeds,
     tuning_seeds,
-    vehicle_params,
+    vehicle_settings,
 )
 from road_env.config import ACTUATIONS, REGISTERED_MEASUREMENT
 from road_env.estimator import resolve_estimator as estimator_factory
@@ -91,11 +94,11 @@ __all__ = [
 SHIPPED_DIR = Path(__file__).with_name("shipped")
 EVENT_TIME = 2.0  # [s] into the scored window, when the front wheel reaches the event
 METRICS = ("seat_a_w", "seat_vdv", "body_acc_rms", "travel_rms", "travel_max", "travel_over",
-           "tyre_load_rms", "lift_off", "force_rms", "power_abs", "terminated")
+           "tyre_load_rms", "lift_off", "force_rms", "power_abs", "return", "terminated")
 SEAT = DOF.index("seat")
 BODY = DOF.index("body_bounce")
-DEFAULT_CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "lqr", "lqr-preview",
-                       "lqr-preview-estimated", "lqr-preview-ica")
+DEFAULT_CONTROLLERS = ("passive", "added-damping", "skyhook", "groundhook", "hybrid", "lqr",
+                       "lqr-preview", "lqr-preview-estimated", "lqr-preview-ica")
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,9 @@ class Protocol:
     roads : str
         "evaluation" (held-out seeds, the default) or "training" (the seeds of the gain
         search of :mod:`agents.tuning`, from the training range).
+    vehicle : str
+        The benchmark vehicle's name (:data:`agents.training.VEHICLES`; its settings are in
+        ``env_kwargs``): the classical controllers take the gains tuned for it.
     """
 
     classes: tuple[str, ...] = ("A", "C", "E")
@@ -137,6 +143,7 @@ class Protocol:
     burn_in_seconds: float = 10.0
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     roads: str = "evaluation"
+    vehicle: str = "paper"
 
     def measurement(self) -> dict[str, float]:
         """``sensor_noise``, ``speed_bias_range`` and ``speed_noise`` of the episodes."""
@@ -214,6 +221,7 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
     rec_v = np.zeros((steps, n, N_DOF))
     rec_a = np.zeros((steps, n, N_DOF))
     rec_u = np.zeros((steps, n, 2))
+    rec_r = np.zeros((steps, n))
     road = np.zeros((steps, n, 2))
     valid = np.zeros((steps, n), dtype=bool)
     active = np.ones(n, dtype=bool)
@@ -226,7 +234,7 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
                                    deterministic=True)
         start = np.zeros(n, dtype=bool)
         action = np.ascontiguousarray(np.asarray(action, dtype=np.float64).reshape(n, 2))
-        core.step(action, active)
+        rec_r[t] = np.where(active, core.step(action, active), 0.0)
         ok = active & (core.status == 0)
         rec_x[t], rec_v[t] = core.displacement, core.velocity
         rec_a[t], rec_u[t] = core.acceleration, core.actuator_force
@@ -242,7 +250,7 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
 
     burn = round(protocol.burn_in_seconds / cfg.control_dt)
     rec_x, rec_v, rec_a, rec_u = rec_x[burn:], rec_v[burn:], rec_a[burn:], rec_u[burn:]
-    road, valid = road[burn:], valid[burn:]
+    road, valid, rec_r = road[burn:], valid[burn:], rec_r[burn:]
     for i in range(n):
         m = valid[:, i]
         if m.sum() < 2:
@@ -271,6 +279,7 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
         out["lift_off"][i] = float(np.mean(np.min(tyre, axis=1) <= -1.0))
         out["force_rms"][i] = math.sqrt(float(np.mean(u**2)))
         out["power_abs"][i] = float(np.mean(np.sum(np.abs(u * dd), axis=1)))
+        out["return"][i] = float(np.sum(rec_r[:, i]))
         out["terminated"][i] = float(terminated[i])
     result: dict[str, Any] = {"metrics": out, "cell": np.asarray(cell_idx), "dt": dt,
                               "observation": mode, "estimator": cfg.estimator,
@@ -280,13 +289,15 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
     return result
 
 
-def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = None
-                        ) -> dict[str, Any]:
+def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = None,
+                        vehicle: str = "paper") -> dict[str, Any]:
     """Controllers and agents by name or path, built before any rollout (errors early).
 
-    A name of :data:`agents.baselines.CONTROLLERS` builds that controller (tuned gains);
-    ``sac-blind`` etc. load ``agents/shipped/<name>``; anything else must be an agent
-    directory written by ``train.py``.
+    A name of :data:`agents.baselines.CONTROLLERS` builds that controller (the gains tuned
+    for ``vehicle``); a name of ``agents/shipped`` loads that agent; anything else must be
+    an agent directory written by ``train.py``, labelled ``<algo>-<mode>-s<seed>``. Every
+    controller has a ``family`` (an agent's ``<algo>-<mode>``, a controller's name): the
+    runs that :mod:`agents.aggregate` pools.
 
     Raises
     ------
@@ -304,7 +315,7 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
             if name in SEMI_ACTIVE_CONTROLLERS:
                 keys += ("damper_min", "damper_max")
             kw = {k: protocol_kwargs[k] for k in keys if k in protocol_kwargs}
-            ctrl = make_controller(name, **kw)
+            ctrl = make_controller(name, vehicle=vehicle, **kw)
             if ctrl.estimator is not None:
                 estimator_factory(ctrl.estimator)  # available, or a ValueError now
             out[name] = ctrl
@@ -316,7 +327,12 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
             agent = load_agent(path)
             if agent.estimator is not None:
                 estimator_factory(agent.estimator)
-            label = name if path.parent == SHIPPED_DIR else agent.name
+            seed = agent.config.get("seed")
+            label = (path.name if path.parent == SHIPPED_DIR
+                     else agent.name if seed is None else f"{agent.name}-s{seed}")
+            if label in out:
+                raise ValueError(f"two agents are labelled {label!r} ({name}); evaluate "
+                                 "runs of different seeds, or in separate commands")
             out[label] = agent
             continue
         shipped = sorted(p.name for p in SHIPPED_DIR.glob("*") if (p / "config.json").exists())
@@ -334,8 +350,10 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
 
 
 def evaluate(controllers: dict[str, Any], protocol: Protocol) -> dict[str, dict[str, Any]]:
-    """:func:`rollout` of every controller on the same protocol."""
-    return {name: rollout(ctrl, protocol) for name, ctrl in controllers.items()}
+    """:func:`rollout` of every controller on the same protocol (each result with the
+    controller's ``family``)."""
+    return {name: {**rollout(ctrl, protocol), "family": getattr(ctrl, "family", name)}
+            for name, ctrl in controllers.items()}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -356,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--actuation", default="active",
                         help="\"active\" or \"semi_active\" (the semi-active controllers)")
     parser.add_argument("--vehicle", default="paper", choices=VEHICLES,
-                        help="the evaluated vehicle (VehicleParams.<name>())")
+                        help="the benchmark vehicle (agents.training.vehicle_settings)")
     parser.add_argument("--randomise", action="store_true",
                         help="a vehicle of its own per episode (params_distribution=\"default\")")
     parser.add_argument("--noise-free", action="store_true",
@@ -390,7 +408,7 @@ def protocol_from_args(args: argparse.Namespace) -> Protocol:
     check_positive("--episode-seconds", args.episode_seconds, "s")
     env_kwargs: dict[str, Any] = {
         "actuation": check_choice("--actuation", args.actuation, ACTUATIONS),
-        "params": vehicle_params(args.vehicle)}
+        **vehicle_settings(args.vehicle)}
     if args.randomise:
         env_kwargs["params_distribution"] = "default"
     if args.noise_free:
@@ -398,7 +416,7 @@ def protocol_from_args(args: argparse.Namespace) -> Protocol:
     return Protocol(classes=tuple(parse_road_classes(args.classes)), speeds=tuple(speeds),
                     events=tuple(parse_events(args.events)), episodes=args.episodes,
                     seed=args.seed, episode_seconds=args.episode_seconds,
-                    env_kwargs=env_kwargs)
+                    env_kwargs=env_kwargs, vehicle=args.vehicle)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -410,7 +428,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         names = (args.controllers.split(",") if args.controllers
                  else default_controllers(protocol.env_kwargs["actuation"]))
         names = expand_sweeps(names, args.vehicle)  # a sweep's --storage: its finished trials
-        controllers = resolve_controllers(names, protocol.env_kwargs)
+        controllers = resolve_controllers(names, protocol.env_kwargs, protocol.vehicle)
         skipped = [n for n in names if n.strip() and n.strip() not in controllers
                    and Path(n.strip()).name not in controllers]
         if skipped:

@@ -33,7 +33,8 @@ from typing import Any
 __all__ = ["ENV_ID", "Recipe", "load_recipe", "parse_recipe", "KNOWN_WRAPPERS"]
 
 ENV_ID = "road_env/HalfCar-v0"
-KNOWN_WRAPPERS = ("agents.training.RandomRoadWrapper", "agents.training.RoadScaledReward")
+KNOWN_WRAPPERS = ("agents.training.RandomRoadWrapper", "agents.training.RoadScaledReward",
+                  "agents.features.MountVelocityWrapper")
 """The ``env_wrapper`` entries train.py knows (it runs their batched equivalents)."""
 
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_wrapper",

@@ -20,7 +20,111 @@ from agents.training import write_text_atomic
 if TYPE_CHECKING:
     from agents.evaluate import Protocol
 
-__all__ = ["format_table", "write_results"]
+__all__ = ["format_table", "write_results", "seeds_section", "learned_families"]
+
+_LEARNED = ("sac", "td3", "ppo")
+_MODES = ("blind", "estimated", "ica", "oracle")
+
+
+def learned_families(families: list[str]) -> dict[str, dict[str, str]]:
+    """``{algo: {mode: family}}`` of the learned families (``<algo>-<mode>``) present."""
+    out: dict[str, dict[str, str]] = {}
+    for fam in families:
+        algo, _, mode = fam.partition("-")
+        if algo in _LEARNED and mode in _MODES:
+            out.setdefault(algo, {})[mode] = fam
+    return out
+
+
+def _interval(row: dict[str, Any], key: str) -> str:
+    return f"{row[key]:.2f} [{row[key + '_lo']:.2f}, {row[key + '_hi']:.2f}]"
+
+
+def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: Path,
+                  plots: bool = True) -> str:
+    """The markdown of the across-seeds statistics (:mod:`agents.aggregate`), with
+    ``scores.csv`` (every run's normalised score per task) and the performance profiles
+    (``profiles.png``); "" without a passive reference."""
+    from agents.aggregate import (
+        improvement_table,
+        interval_table,
+        normalised_scores,
+        plot_profiles,
+        recovered_fraction,
+        task_means,
+    )
+
+    if "passive" not in results:
+        return ""
+    n_tasks = len(protocol.cells())
+    families = {k: r.get("family", k) for k, r in results.items()}
+    scores = normalised_scores(results, families, n_tasks)
+    table = interval_table({f: x for f, x in scores.items() if f != "passive"}, protocol.seed)
+    cells = protocol.cells()
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["controller", "family", "road_class", "speed", "event", "score",
+                     "return"])
+    ref = task_means(results["passive"], "seat_a_w", n_tasks)
+    for label, res in results.items():
+        aw = task_means(res, "seat_a_w", n_tasks)
+        ret = task_means(res, "return", n_tasks)
+        for t, (c, v, e) in enumerate(cells):
+            writer.writerow([label, families[label], c, v, e, ref[t] / aw[t], ret[t]])
+    write_text_atomic(out / "scores.csv", buf.getvalue())
+    lines = ["## Across training seeds (rliable)", "",
+             "Normalised score per task (cell) = passive seat a_w / the run's seat a_w; "
+             "interquartile mean (IQM), median and mean over runs x tasks with "
+             "stratified-bootstrap 95 % intervals (Agarwal et al. 2021). A classical "
+             "controller is one deterministic run: its interval is the spread over tasks "
+             "only.", "",
+             "| family | runs | IQM | median | mean |", "|---|---|---|---|---|"]
+    for r in sorted(table, key=lambda r: -r["iqm"]):
+        lines.append(f"| {r['family']} | {r['runs']} | {_interval(r, 'iqm')} | "
+                     f"{_interval(r, 'median')} | {_interval(r, 'mean')} |")
+    learned = learned_families(list(scores))
+    pairs = [(m[x], m["blind"]) for m in learned.values() for x in ("estimated", "ica", "oracle")
+             if x in m and "blind" in m]
+    pairs += [(m["estimated"], m["oracle"]) for m in learned.values()
+              if "estimated" in m and "oracle" in m]
+    poi = improvement_table(scores, pairs, protocol.seed)
+    if poi:
+        lines += ["", "Probability of improvement P(X > Y) over runs and tasks, 95 % "
+                  "interval:", "", "| X | Y | P(X > Y) |", "|---|---|---|"]
+        lines += [f"| {r['x']} | {r['y']} | {r['probability']:.2f} [{r['lo']:.2f}, "
+                  f"{r['hi']:.2f}] |" for r in poi]
+    for algo, m in learned.items():
+        if {"blind", "estimated", "oracle"} <= set(m):
+            rec = recovered_fraction(scores[m["blind"]], scores[m["estimated"]],
+                                     scores[m["oracle"]], protocol.seed)
+            lines += ["", f"{algo}: the estimated preview recovers {rec['fraction']:.2f} "
+                      f"[{rec['lo']:.2f}, {rec['hi']:.2f}] of the oracle preview's IQM gain "
+                      f"over blind (that gain: {rec['oracle_gain']:+.3f})."]
+    classes = list(protocol.classes)
+    lines += ["", "The environment's own return per 10 s episode, mean over each class's "
+              "cells (and over a family's runs); a learned family is marked where it does "
+              "not beat the tuned added damper:", "",
+              "| controller | runs | " + " | ".join(f"class {c}" for c in classes) + " |",
+              "|---|---|" + "---|" * len(classes)]
+    by_family: dict[str, list[np.ndarray]] = {}
+    for label, res in results.items():
+        by_family.setdefault(families[label], []).append(task_means(res, "return", n_tasks))
+    per_class = {f: {c: float(np.mean([r[[i for i, cell in enumerate(cells)
+                                          if cell[0] == c]].mean() for r in runs]))
+                     for c in classes} for f, runs in by_family.items()}
+    damper = per_class.get("added-damping")
+    for f, vals in per_class.items():
+        marks = {c: "" for c in classes}
+        if damper is not None and f.partition("-")[0] in _LEARNED:
+            marks = {c: "" if vals[c] > damper[c] else " (below added-damping)"
+                     for c in classes}
+        lines.append(f"| {f} | {len(by_family[f])} | "
+                     + " | ".join(f"{vals[c]:.0f}{marks[c]}" for c in classes) + " |")
+    if plots:
+        plot_profiles({f: x for f, x in scores.items() if f != "passive"},
+                      out / "profiles.png", protocol.seed)
+        lines += ["", "![performance profiles](profiles.png)"]
+    return "\n".join(lines) + "\n"
 
 
 def _fmt(mean: float, ci: float, pct: bool = False, digits: int = 3) -> str:
@@ -114,7 +218,8 @@ def write_results(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
     md = ["# Evaluation results", ""]
     if command:
         md += ["Command:", "", f"    {command}", ""]
-    md += [table, "## Per cell", "", _cell_table(rows)]
+    seeds_md = seeds_section(results, protocol, out, plots=plots)
+    md += [table, seeds_md, "## Per cell", "", _cell_table(rows)]
     if plots:
         from agents.plots import plot_results
 

@@ -39,6 +39,8 @@ __all__ = [
     "OBSERVATIONS",
     "VEHICLES",
     "vehicle_params",
+    "vehicle_settings",
+    "ACTUATOR_LAG_25MS",
     "TRAIN_SEED_RANGE",
     "VALIDATION_SEED_RANGE",
     "EVALUATION_SEED_RANGE",
@@ -71,7 +73,12 @@ __all__ = [
 ALGOS = ("sac", "td3", "ppo")
 # OBSERVATIONS (road_env.config): "blind", "oracle", "estimated", and "ica", the estimated
 # mode with the paper's ICA.
-VEHICLES = ("paper", "typical_passenger_car")  # constructors of road_env.VehicleParams
+VEHICLES = ("paper", "typical_passenger_car", "passenger_car_25ms")
+"""The benchmark's vehicles (:func:`vehicle_settings`)."""
+ACTUATOR_LAG_25MS = 0.025
+"""[s] First-order lag of an electro-hydraulic suspension actuator: bandwidth about 6 Hz,
+the order of the hydraulic active suspensions in production (e.g. Mercedes ABC, whose
+actuator bandwidth is quoted at about 5 Hz)."""
 EVENT_NAMES = ("none", "bump", "pothole")
 TRAIN_SEED_RANGE = (0, 2**30)
 VALIDATION_SEED_RANGE = (2**30, 2**31)
@@ -201,13 +208,28 @@ def resolve_estimator(observation: str, estimator: str | None = None) -> str | N
     return name
 
 
-def vehicle_params(name: str) -> Any:
-    """``road_env.VehicleParams.<name>()`` for a name of :data:`VEHICLES` (ValueError else)."""
+def vehicle_settings(name: str) -> dict[str, Any]:
+    """Environment settings of a benchmark vehicle of :data:`VEHICLES` (ValueError else).
+
+    * ``"paper"``: the paper's car as printed (1-3 % modal damping), ideal actuators;
+    * ``"typical_passenger_car"``: :meth:`road_env.VehicleParams.typical_passenger_car`
+      (the paper's masses and stiffnesses, realistic damping), ideal actuators;
+    * ``"passenger_car_25ms"``: that car with a first-order actuator lag of
+      :data:`ACTUATOR_LAG_25MS` (``actuator_tau``), an electro-hydraulic actuator.
+    """
     from road_env.params import VehicleParams
 
     if name not in VEHICLES:
         raise ValueError(f"vehicle {name!r} is unknown; allowed: {list(VEHICLES)}")
-    return getattr(VehicleParams, name)()
+    if name == "paper":
+        return {"params": VehicleParams(), "actuator_tau": 0.0}
+    tau = ACTUATOR_LAG_25MS if name == "passenger_car_25ms" else 0.0
+    return {"params": VehicleParams.typical_passenger_car(), "actuator_tau": tau}
+
+
+def vehicle_params(name: str) -> Any:
+    """The :class:`road_env.VehicleParams` of a vehicle of :data:`VEHICLES`."""
+    return vehicle_settings(name)["params"]
 
 
 # ---------------------------------------------------------------------- wrappers
@@ -392,7 +414,8 @@ def env_kwargs_for(observation: str, episode_seconds: float = 10.0,
 
 def make_env(env_kwargs: dict[str, Any], *, roads: Sequence[tuple[int, dict]] | None = None,
              draws: RoadDraws | None = None, episodes_per_drive: int = 1, seed: int = 0,
-             monitor: bool = True, scaled_reward: bool = False) -> Callable[[], gym.Env]:
+             monitor: bool = True, scaled_reward: bool = False,
+             features: bool = False) -> Callable[[], gym.Env]:
     """A picklable factory of one wrapped env (for SB3's DummyVecEnv/SubprocVecEnv).
 
     ``roads`` (fixed ``(seed, options)`` roads) given: :class:`FixedRoadsWrapper`
@@ -400,20 +423,23 @@ def make_env(env_kwargs: dict[str, Any], *, roads: Sequence[tuple[int, dict]] | 
     With ``scaled_reward``, :class:`RoadScaledReward` wraps the training env above SB3's
     ``Monitor`` (which records the environment's reward) and the validation env below it
     (validation scores the training reward). ``monitor``: wrap in ``Monitor``.
+    ``features``: :class:`agents.features.MountVelocityWrapper` outermost.
     """
     return _EnvFactory(dict(env_kwargs), None if roads is None else list(roads),
                        draws or RoadDraws(), check_episodes_per_drive(episodes_per_drive),
-                       seed, monitor, scaled_reward)
+                       seed, monitor, scaled_reward, features)
 
 
 class _EnvFactory:
-    def __init__(self, env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled):
-        self.args = (env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled)
+    def __init__(self, env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled,
+                 features):
+        self.args = (env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled,
+                     features)
 
     def __call__(self) -> gym.Env:
         import road_env  # noqa: F401  (registers the env in a subprocess)
 
-        env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled = self.args
+        env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled, feats = self.args
         env = gym.make("road_env/HalfCar-v0", **env_kwargs)
         if roads is not None:
             env = FixedRoadsWrapper(env, roads)
@@ -428,6 +454,10 @@ class _EnvFactory:
             env = Monitor(env)
         if scaled and roads is None:
             env = RoadScaledReward(env)
+        if feats:
+            from agents.features import MountVelocityWrapper
+
+            env = MountVelocityWrapper(env)
         return env
 
 
@@ -477,6 +507,13 @@ class TrainedAgent:
             raise ValueError(f"{path} holds no model file; looked for {candidates}")
         self.model_path = files[0]
         self.name = self.config.get("name", path.name)
+        self.family = self.name
+        wrappers = self.config.get("hyperparams", {}).get("env_wrapper", [])
+        wrappers = [wrappers] if isinstance(wrappers, str | dict) else wrappers
+        self.features = any((w if isinstance(w, str) else next(iter(w), None))
+                            == "agents.features.MountVelocityWrapper" for w in wrappers)
+        self.control_dt = float(self.config.get("env_kwargs", {}).get("control_dt", 0.01))
+        self._filter: Any = None
         from stable_baselines3 import PPO, SAC, TD3
 
         cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[self.config["algo"]]
@@ -499,13 +536,24 @@ class TrainedAgent:
             raise ValueError(
                 f"agent {self.name!r} was trained on the {self.observation!r} observation of "
                 f"length {self.obs_dim}; got shape {obs.shape}")
+        if self.features:
+            from agents.features import MountVelocity
+
+            batch = obs[None, :] if obs.ndim == 1 else obs
+            if self._filter is None or self._filter.v.shape[0] != batch.shape[0]:
+                self._filter = MountVelocity(batch.shape[0], self.control_dt)
+            if episode_start is not None:
+                self._filter.reset(np.asarray(episode_start, dtype=bool).reshape(-1))
+            batch = self._filter.advance(batch)
+            obs = batch[0] if obs.ndim == 1 else batch
         if self.normalisation is not None:
             obs = self.normalisation.normalize_obs(obs.astype(np.float32))
         return self.model.predict(obs, state=state, episode_start=episode_start,
                                   deterministic=deterministic)
 
     def reset(self) -> None:
-        """No internal state (interface parity with the controllers)."""
+        """Forget the feature filter's state (the next call starts every member at rest)."""
+        self._filter = None
 
 
 def load_agent(path: str | Path) -> TrainedAgent:

@@ -24,6 +24,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvWrapper
 
+from agents.features import MountVelocity, augmented_space
 from agents.training import (
     RoadDraws,
     check_episodes_per_drive,
@@ -34,7 +35,7 @@ from road_env.config import REGISTERED_KWARGS
 from road_env.reward import REWARD_TERMS
 from road_env.vector_env import HalfCarVectorEnv
 
-__all__ = ["HalfCarVecEnv", "VecRoadScaledReward"]
+__all__ = ["HalfCarVecEnv", "VecRoadScaledReward", "VecMountVelocity"]
 
 
 class HalfCarVecEnv(VecEnv):
@@ -188,3 +189,26 @@ class VecRoadScaledReward(VecEnvWrapper):
         for info, r in zip(infos, rewards.tolist(), strict=True):
             info["reward_unscaled"] = r
         return obs, (rewards / scale).astype(np.float32), dones, infos
+
+
+class VecMountVelocity(VecEnvWrapper):
+    """:class:`agents.features.MountVelocityWrapper` for a VecEnv: the observations with
+    the mount-velocity features appended; a sub-env's ``terminal_observation`` gets the
+    features of its last step, and its filter restarts with the next episode."""
+
+    def __init__(self, venv: VecEnv, control_dt: float) -> None:
+        super().__init__(venv, observation_space=augmented_space(venv.observation_space))
+        self._filter = MountVelocity(venv.num_envs, control_dt)
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self._filter.reset()
+        return self._filter.advance(obs)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for i in np.flatnonzero(dones):
+            last = infos[i]["terminal_observation"][None, :]
+            infos[i]["terminal_observation"] = self._filter.peek(last, [i])[0]
+        self._filter.reset(dones)
+        return self._filter.advance(obs), rewards, dones, infos

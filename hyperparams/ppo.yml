@@ -15,6 +15,7 @@ road_env/HalfCar-v0:
         events: none,bump,pothole
         episodes_per_drive: 6
     - agents.training.RoadScaledReward
+    - agents.features.MountVelocityWrapper
   n_steps: 256
   batch_size: 4096
   n_epochs: 10

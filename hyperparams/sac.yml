@@ -15,6 +15,7 @@ road_env/HalfCar-v0:
         events: none,bump,pothole
         episodes_per_drive: 6
     - agents.training.RoadScaledReward
+    - agents.features.MountVelocityWrapper
   buffer_size: 1000000
   learning_starts: 10000
   batch_size: 256

@@ -107,14 +107,17 @@ def test_rollout_matches_the_single_env():
                    warmup_seconds=0.0, max_episode_steps=50)
     obs, _ = env.reset(seed=seeds[1], options=options[1])
     ctrl.reset()
-    seat = []
+    seat, total = [], 0.0
     start = True
     for _ in range(50):
         a, _ = ctrl.predict(obs, episode_start=np.array([start]))
         start = False
-        obs, *_ = env.step(a)
+        obs, reward, *_ = env.step(a)
+        total += reward
         seat.append(env.unwrapped.core.acceleration[0, DOF.index("seat")])
     np.testing.assert_allclose(res["seat_acc"][:, 1], seat, rtol=1e-6, atol=1e-9)
+    # the protocol's return is the environment's own reward, summed
+    assert res["metrics"]["return"][1] == pytest.approx(total, rel=1e-9)
 
 
 @pytest.fixture(scope="module")
@@ -172,3 +175,26 @@ def test_rollout_rejects_a_controller_of_the_other_actuation():
         rollout(make_controller("skyhook"), protocol)
     res = rollout(make_controller("semi-skyhook"), protocol)
     assert np.isfinite(res["metrics"]["seat_a_w"]).all()
+
+
+def test_added_damping_is_a_damper_on_the_measured_deflection_rates():
+    ctrl = make_controller("added-damping", tuned=False, c_add=2000.0)
+    obs = np.zeros((2, 12))
+    obs[:, 2:4] = [[0.1, -0.2], [0.4, 0.0]]  # rates over RATE_SCALE (0.5 m/s)
+    a, _ = ctrl.predict(obs)
+    np.testing.assert_allclose(a, -2000.0 * obs[:, 2:4] * 0.5 / 1500.0, rtol=1e-6)
+    assert ctrl.gains() == {"c_add": 2000.0}
+
+
+def test_tuned_gains_are_read_per_vehicle(tmp_path):
+    import json
+
+    from agents.baselines import load_tuned_gains
+
+    path = tmp_path / "gains.json"
+    path.write_text(json.dumps({"vehicles": {
+        "paper": {"gains": {"skyhook": {"c_sky": 111.0}}},
+        "passenger_car_25ms": {"gains": {"skyhook": {"c_sky": 222.0}}}}}))
+    assert load_tuned_gains(path, "paper") == {"skyhook": {"c_sky": 111.0}}
+    assert load_tuned_gains(path, "passenger_car_25ms")["skyhook"]["c_sky"] == 222.0
+    assert load_tuned_gains(path, "typical_passenger_car") == {}

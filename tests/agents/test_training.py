@@ -153,7 +153,7 @@ def test_final_evaluation_and_overwrite(tmp_path, capsys):
             ALGO_KW["sac"], *FAST]
     argv[argv.index("--final-eval-episodes") + 1] = "1"
     assert train.main([*argv, "--no-compare"]) == 0
-    assert "this run (sac-blind)" in capsys.readouterr().out
+    assert "this run (sac-blind-s0)" in capsys.readouterr().out
     assert (out / "eval" / "results.csv").exists()
     with pytest.raises(SystemExit):
         train.main(argv)

@@ -1,0 +1,54 @@
+"""Across-seed statistics (rliable): what each aggregate must give on known scores."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents.aggregate import (
+    improvement_table,
+    interval_table,
+    normalised_scores,
+    recovered_fraction,
+)
+
+
+def _result(aw, cells):
+    return {"metrics": {"seat_a_w": np.asarray(aw, float)}, "cell": np.asarray(cells)}
+
+
+def test_normalised_scores_are_passive_over_run_per_task():
+    cells = [0, 0, 1, 1]
+    results = {"passive": _result([2, 2, 4, 4], cells), "a-s0": _result([1, 1, 1, 1], cells),
+               "a-s1": _result([2, 2, 2, 2], cells)}
+    scores = normalised_scores(results, {"passive": "passive", "a-s0": "a", "a-s1": "a"}, 2)
+    np.testing.assert_allclose(scores["passive"], [[1, 1]])
+    np.testing.assert_allclose(scores["a"], [[2, 4], [1, 2]])
+    with pytest.raises(ValueError, match="need the 'passive' results"):
+        normalised_scores({"a": results["a-s0"]}, {"a": "a"}, 2)
+
+
+def test_iqm_interval_and_improvement_on_known_scores():
+    rng = np.random.default_rng(0)
+    low = rng.uniform(1.0, 2.0, (5, 20))
+    high = low + 3.0
+    rows = {r["family"]: r for r in interval_table({"low": low, "high": high}, reps=200)}
+    flat = np.sort(low.ravel())
+    iqm = flat[25:75].mean()  # the middle half of 100 scores
+    assert rows["low"]["iqm"] == pytest.approx(iqm)
+    assert rows["low"]["iqm_lo"] <= rows["low"]["iqm"] <= rows["low"]["iqm_hi"]
+    assert rows["high"]["iqm"] == pytest.approx(iqm + 3.0)
+    poi = improvement_table({"low": low, "high": high}, [("high", "low"), ("low", "high"),
+                                                       ("high", "absent")], reps=200)
+    assert [(r["x"], r["probability"]) for r in poi] == [("high", 1.0), ("low", 0.0)]
+
+
+def test_recovered_fraction_is_zero_for_blind_and_one_for_oracle():
+    rng = np.random.default_rng(1)
+    blind = rng.uniform(1.0, 2.0, (5, 10))
+    oracle = blind + 1.0
+    assert recovered_fraction(blind, blind.copy(), oracle, reps=100)["fraction"] == 0.0
+    rec = recovered_fraction(blind, oracle.copy(), oracle, reps=100)
+    assert rec["fraction"] == pytest.approx(1.0) and rec["oracle_gain"] == pytest.approx(1.0)
+    half = recovered_fraction(blind, blind + 0.5, oracle, reps=300)
+    assert half["fraction"] == pytest.approx(0.5) and half["lo"] < 0.5 < half["hi"]
