@@ -2,10 +2,12 @@
 # train.py reads it (python train.py --algo ppo), and so does rl-zoo3:
 #   python -m rl_zoo3.train --algo ppo --env road_env/HalfCar-v0 --gym-packages road_env \
 #       --conf-file hyperparams/ppo.yml
-# How it was found, and what each setting is for: docs/training.md.
+# How it was found (sweeps/ppo_recipe.yaml: learning rate, GAE lambda, gamma and epochs by
+# Optuna on training seeds and validation roads), and what each setting is for:
+# docs/training.md.
 road_env/HalfCar-v0:
   n_envs: 64
-  n_timesteps: !!float 3e6
+  n_timesteps: !!float 2e6
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
   env_wrapper:
@@ -18,10 +20,10 @@ road_env/HalfCar-v0:
     - agents.features.MountVelocityWrapper
   n_steps: 256
   batch_size: 4096
-  n_epochs: 10
+  n_epochs: 5
   gamma: 0.995
   gae_lambda: 0.98
-  learning_rate: !!float 1e-4
+  learning_rate: !!float 2e-4
   clip_range: 0.2
   ent_coef: 0.0
   use_sde: true
