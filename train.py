@@ -510,8 +510,8 @@ def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
     env = {k: v for k, v in cfg["env_kwargs"].items()  # the run's actuation and vehicles
            if k in ("actuation", "params_distribution") and v is not None}
     env.update(vehicle_settings(vehicle))
-    controllers = resolve_controllers(default_controllers(env.get("actuation", "active")),
-                                      env, vehicle) if compare else {}
+    controllers = resolve_controllers(default_controllers(env.get("actuation", "active"),
+                                                          vehicle), env, vehicle) if compare else {}
     agent = resolve_controllers([str(out)], env, vehicle)
     controllers = {**controllers, **{f"this run ({k})": v for k, v in agent.items()}}
     protocol = Protocol(episodes=cfg["final_eval_episodes"], seed=cfg["eval_seed"],

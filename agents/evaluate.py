@@ -294,7 +294,7 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
     """Controllers and agents by name or path, built before any rollout (errors early).
 
     A name of :data:`agents.baselines.CONTROLLERS` builds that controller (the gains tuned
-    for ``vehicle``); a name of ``agents/shipped`` loads that agent; anything else must be
+    for ``vehicle``); a name of ``agents/shipped/<vehicle>`` loads that agent; anything else must be
     an agent directory written by ``train.py``, labelled ``<algo>-<mode>-s<seed>``. Every
     controller has a ``family`` (an agent's ``<algo>-<mode>``, a controller's name): the
     runs that :mod:`agents.aggregate` pools.
@@ -321,21 +321,22 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
             out[name] = ctrl
             continue
         path = Path(name)
-        if not (path / "config.json").exists() and (SHIPPED_DIR / name / "config.json").exists():
-            path = SHIPPED_DIR / name
+        shipped_dir = SHIPPED_DIR / vehicle
+        if not (path / "config.json").exists() and (shipped_dir / name / "config.json").exists():
+            path = shipped_dir / name
         if (path / "config.json").exists():
             agent = load_agent(path)
             if agent.estimator is not None:
                 estimator_factory(agent.estimator)
             seed = agent.config.get("seed")
-            label = (path.name if path.parent == SHIPPED_DIR
-                     else agent.name if seed is None else f"{agent.name}-s{seed}")
+            label = (path.name if path.parent == shipped_dir
+                     else agent.family if seed is None else f"{agent.family}-s{seed}")
             if label in out:
                 raise ValueError(f"two agents are labelled {label!r} ({name}); evaluate "
                                  "runs of different seeds, or in separate commands")
             out[label] = agent
             continue
-        shipped = sorted(p.name for p in SHIPPED_DIR.glob("*") if (p / "config.json").exists())
+        shipped = sorted(p.name for p in shipped_dir.glob("*") if (p / "config.json").exists())
         raise ValueError(
             f"unknown controller {name!r}; allowed: {sorted(CONTROLLERS)}, shipped agents "
             f"{shipped}, or the directory of an agent trained by train.py")
@@ -384,13 +385,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def default_controllers(actuation: str = "active") -> list[str]:
-    """Classical controllers plus every shipped agent whose mode can be built; the
-    semi-active controllers for ``actuation="semi_active"``."""
+def default_controllers(actuation: str = "active", vehicle: str = "paper") -> list[str]:
+    """Classical controllers plus every agent shipped for ``vehicle``
+    (``agents/shipped/<vehicle>/``); the semi-active controllers for
+    ``actuation="semi_active"``."""
     if actuation == "semi_active":
         return list(SEMI_ACTIVE_CONTROLLERS)
     names = list(DEFAULT_CONTROLLERS)
-    for p in sorted(SHIPPED_DIR.glob("*")):
+    for p in sorted((SHIPPED_DIR / vehicle).glob("*")):
         if (p / "config.json").exists():
             names.append(p.name)
     return names
@@ -426,7 +428,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         protocol = protocol_from_args(args)
         names = (args.controllers.split(",") if args.controllers
-                 else default_controllers(protocol.env_kwargs["actuation"]))
+                 else default_controllers(protocol.env_kwargs["actuation"], protocol.vehicle))
         names = expand_sweeps(names, args.vehicle)  # a sweep's --storage: its finished trials
         controllers = resolve_controllers(names, protocol.env_kwargs, protocol.vehicle)
         skipped = [n for n in names if n.strip() and n.strip() not in controllers

@@ -507,7 +507,9 @@ class TrainedAgent:
             raise ValueError(f"{path} holds no model file; looked for {candidates}")
         self.model_path = files[0]
         self.name = self.config.get("name", path.name)
-        self.family = self.name
+        self.family = (f"{self.config['algo']}-{self.config['observation']}"
+                       if "algo" in self.config and "observation" in self.config
+                       else self.name)
         wrappers = self.config.get("hyperparams", {}).get("env_wrapper", [])
         wrappers = [wrappers] if isinstance(wrappers, str | dict) else wrappers
         self.features = any((w if isinstance(w, str) else next(iter(w), None))

@@ -40,8 +40,9 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
                                                     "net_arch=[64, 64])"}),
     "no-road-scale": ("the reward not divided by the road's Gd(n0) v (classes A-E span 256x)",
                       {"env_wrapper": [_ROADS]}),
-    "no-squash": ("Gaussian actions clipped to [-1, 1] instead of tanh-squashed",
-                  {"policy_kwargs": "dict(log_std_init=-2.0, net_arch=[64, 64])"}),
+    "squash": ("tanh-squashed actions instead of a Gaussian clipped to [-1, 1]",
+               {"policy_kwargs": "dict(log_std_init=-2.0, net_arch=[64, 64], "
+                                 "squash_output=True)"}),
     "lr-3e-4": ("learning rate 3e-4 (SB3's default)", {"learning_rate": 3e-4}),
     "sb3-defaults": ("SB3's PPO defaults (gamma 0.99, lambda 0.95, lr 3e-4, no gSDE, std 1, "
                      "no normalisation, no road scaling; 2048 steps per update, minibatch "

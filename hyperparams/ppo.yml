@@ -28,4 +28,4 @@ road_env/HalfCar-v0:
   ent_coef: 0.0
   use_sde: true
   sde_sample_freq: -1
-  policy_kwargs: "dict(log_std_init=-2.0, net_arch=[64, 64], squash_output=True)"
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=[64, 64])"

@@ -109,7 +109,7 @@ def test_the_shipped_estimated_agent_loads_with_its_estimator(tmp_path):
     agent = resolve_controllers(["sac-estimated"])["sac-estimated"]
     assert (agent.observation, agent.estimator) == ("estimated", "wheel_eom_delay")
     copy = tmp_path / "agent"
-    shutil.copytree(SHIPPED_DIR / "sac-estimated", copy)
+    shutil.copytree(SHIPPED_DIR / "paper" / "sac-estimated", copy)
     cfg = json.loads((copy / "config.json").read_text())
     cfg["observation"] = "ica"
     del cfg["estimator"]
