@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python train.py --out runs/demo --overwrite
+	$(BIN)/python train.py --out runs/demo --overwrite --timesteps 1000000
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q

@@ -11,7 +11,9 @@ speeds 10/20/30 m/s and events none/bump/pothole), beside passive, the tuned add
 (``added-damping``) and the one-line damping policy ``a = -obs[2:4]``.
 
 Writes ``results.md`` and ``results.json`` to ``--out`` (atomically) and each variant's
-train.py run directory to ``--out/runs``. Two variants train at a time (``--jobs``).
+train.py run directory to ``--out/runs``; a variant whose run directory holds a model is
+scored again without training (delete its directory to retrain it). ``--jobs`` variants
+train at a time.
 """
 
 from __future__ import annotations
@@ -38,15 +40,18 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
                     "(std 0.37)", {"use_sde": False,
                                    "policy_kwargs": "dict(log_std_init=-1.0, "
                                                     "net_arch=[64, 64])"}),
+    "no-velocity-inputs": ("without the mount-velocity features (the memoryless blind "
+                           "observation only)",
+                           {"env_wrapper": [_ROADS, "agents.training.RoadScaledReward"]}),
     "no-road-scale": ("the reward not divided by the road's Gd(n0) v (classes A-E span 256x)",
-                      {"env_wrapper": [_ROADS]}),
+                      {"env_wrapper": [_ROADS, "agents.features.MountVelocityWrapper"]}),
     "squash": ("tanh-squashed actions instead of a Gaussian clipped to [-1, 1]",
                {"policy_kwargs": "dict(log_std_init=-2.0, net_arch=[64, 64], "
                                  "squash_output=True)"}),
     "lr-3e-4": ("learning rate 3e-4 (SB3's default)", {"learning_rate": 3e-4}),
     "sb3-defaults": ("SB3's PPO defaults (gamma 0.99, lambda 0.95, lr 3e-4, no gSDE, std 1, "
-                     "no normalisation, no road scaling; 2048 steps per update, minibatch "
-                     "64), 64 batched envs",
+                     "no normalisation, no road scaling, no velocity inputs; 2048 steps per "
+                     "update, minibatch 64), 64 batched envs",
                      {"gamma": 0.99, "gae_lambda": 0.95, "learning_rate": 3e-4,
                       "use_sde": False, "normalize": False, "n_steps": 32,
                       "batch_size": 64, "env_wrapper": [_ROADS],
