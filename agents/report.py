@@ -97,9 +97,14 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
         if {"blind", "estimated", "oracle"} <= set(m):
             rec = recovered_fraction(scores[m["blind"]], scores[m["estimated"]],
                                      scores[m["oracle"]], protocol.seed)
-            lines += ["", f"{algo}: the estimated preview recovers {rec['fraction']:.2f} "
-                      f"[{rec['lo']:.2f}, {rec['hi']:.2f}] of the oracle preview's IQM gain "
-                      f"over blind (that gain: {rec['oracle_gain']:+.3f})."]
+            if rec["oracle_gain"] > 0:
+                lines += ["", f"{algo}: the estimated preview recovers {rec['fraction']:.2f} "
+                          f"[{rec['lo']:.2f}, {rec['hi']:.2f}] of the oracle preview's IQM "
+                          f"gain over blind (that gain: {rec['oracle_gain']:+.3f})."]
+            else:
+                lines += ["", f"{algo}: the oracle preview's IQM is not above blind's (gain "
+                          f"{rec['oracle_gain']:+.3f}), so there is no gain for the estimated "
+                          "preview to recover."]
     classes = list(protocol.classes)
     lines += ["", "The environment's own return per 10 s episode, mean over each class's "
               "cells (and over a family's runs); a learned family is marked where it does "

@@ -68,6 +68,9 @@ from road_env.road_stream import RoadStream, shift_windows
 from road_env.simulation import consistent_acceleration
 from road_env.validation import check_int
 
+NOISE_BLOCK = 128
+"""Control steps of measurement noise drawn at once per member."""
+
 __all__ = ["HalfCarCore", "ROAD_HISTORY_SECONDS", "ROAD_CHUNK_SECONDS", "PARALLEL_MIN_ENVS"]
 
 ROAD_HISTORY_SECONDS = 1.0  # [s] of road kept behind the car
@@ -145,6 +148,13 @@ class HalfCarCore:
         self._coef0 = 0.5 * (c.damper_min + c.damper_max) if self._semi else 0.0
         self._noise = NOMINAL_NOISE * c.sensor_noise
         self._noise_rngs: list[np.random.Generator | None] = [None] * n_envs
+        # Each member's standard normals, drawn NOISE_BLOCK steps at a time from its own
+        # generator (the same stream as one step at a time): per step its sensor noise,
+        # then its speed noise.
+        self._noise_width = (N_SENSORS if c.sensor_noise > 0.0 else 0) + (
+            1 if c.speed_noise > 0.0 else 0)
+        self._noise_block = np.zeros((n_envs, NOISE_BLOCK, max(self._noise_width, 1)))
+        self._noise_pos = np.full(n_envs, NOISE_BLOCK, dtype=np.int64)
         self._road_steps = 0
         # Passing all_active as ``active`` to step() marks a step of every member.
         self.all_active = self._all_active = np.ones(n_envs, dtype=np.bool_)
@@ -201,6 +211,7 @@ class HalfCarCore:
             # The sensor noise has a generator of its own, so that the road does not
             # depend on the noise level.
             self._noise_rngs[i] = rng.spawn(1)[0]
+            self._noise_pos[i] = NOISE_BLOCK
             self.speed[i] = speed
             bias = opt["speed_bias"]
             if bias is None:
@@ -437,17 +448,22 @@ class HalfCarCore:
 
     def _measure(self, idx: np.ndarray) -> None:
         """Sensor noise and the estimator's preview, for members idx (after the kernel)."""
-        if self.config.sensor_noise > 0.0:
-            noise = np.empty((idx.size, N_SENSORS))
-            for r, i in enumerate(idx):
-                noise[r] = self._noise_rngs[i].normal(size=N_SENSORS)
-            add_noise(idx, noise, self._noise, self._inv_scales, self.sensors, self.obs)
-        if self.config.speed_noise > 0.0:
-            for i in idx.tolist():
-                self.speed_measured[i] = self._speed_biased[i] * (
-                    1.0 + self.config.speed_noise * self._noise_rngs[i].standard_normal())
-            self.obs[idx, SPEED_ENTRY] = np.clip(self.speed_measured[idx] / SPEED_SCALE,
-                                                 -OBS_BOUND, OBS_BOUND)
+        if self._noise_width:
+            pos = self._noise_pos
+            for i in idx[pos[idx] >= NOISE_BLOCK].tolist():
+                self._noise_block[i] = self._noise_rngs[i].standard_normal(
+                    (NOISE_BLOCK, self._noise_width))
+                pos[i] = 0
+            draws = self._noise_block[idx, pos[idx]]
+            pos[idx] += 1
+            if self.config.sensor_noise > 0.0:
+                add_noise(idx, np.ascontiguousarray(draws[:, :N_SENSORS]), self._noise,
+                          self._inv_scales, self.sensors, self.obs)
+            if self.config.speed_noise > 0.0:
+                self.speed_measured[idx] = self._speed_biased[idx] * (
+                    1.0 + self.config.speed_noise * draws[:, -1])
+                self.obs[idx, SPEED_ENTRY] = np.clip(self.speed_measured[idx] / SPEED_SCALE,
+                                                     -OBS_BOUND, OBS_BOUND)
         if self.estimator is not None and idx.size:
             if idx is self._every:  # every member: views, no copies
                 est = self.estimator.update(idx, self.sensors, self.actuator_force,

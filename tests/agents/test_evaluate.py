@@ -106,10 +106,12 @@ def test_the_shipped_estimated_agent_loads_with_its_estimator(tmp_path):
     from agents.evaluate import SHIPPED_DIR, resolve_controllers
     from agents.training import load_agent
 
-    agent = resolve_controllers(["sac-estimated"])["sac-estimated"]
+    agent = resolve_controllers(["ppo-estimated-s0"])["ppo-estimated-s0"]
     assert (agent.observation, agent.estimator) == ("estimated", "wheel_eom_delay")
+    assert agent.family == "ppo-estimated" and agent.features
+    assert agent.normalisation is not None
     copy = tmp_path / "agent"
-    shutil.copytree(SHIPPED_DIR / "paper" / "sac-estimated", copy)
+    shutil.copytree(SHIPPED_DIR / "paper" / "ppo-estimated-s0", copy)
     cfg = json.loads((copy / "config.json").read_text())
     cfg["observation"] = "ica"
     del cfg["estimator"]
