@@ -52,12 +52,9 @@ from road_env.layout import (
 from road_env.observation import (
     N_SENSORS,
     NOMINAL_NOISE,
-    OBS_BOUND,
     OBSERVATION_MODES,
     SENSOR_SCALES,
-    SPEED_ENTRY,
-    SPEED_SCALE,
-    add_noise,
+    add_measurement_noise,
     observe_members,
     write_estimate,
 )
@@ -211,7 +208,6 @@ class HalfCarCore:
             # The sensor noise has a generator of its own, so that the road does not
             # depend on the noise level.
             self._noise_rngs[i] = rng.spawn(1)[0]
-            self._noise_pos[i] = NOISE_BLOCK
             self.speed[i] = speed
             bias = opt["speed_bias"]
             if bias is None:
@@ -219,6 +215,8 @@ class HalfCarCore:
                 bias = self._noise_rngs[i].uniform(-r, r) if r > 0.0 else 0.0
             self._speed_biased[i] = speed * (1.0 + bias)
             self.speed_measured[i] = self._speed_biased[i]
+            if self._noise_width:  # after the bias: the generator's stream order
+                self._refill_noise(i)
             if self._pc is not None:
                 # The vehicle of the drive, from a generator of its own (the road does not
                 # depend on the draws).
@@ -446,24 +444,21 @@ class HalfCarCore:
         if self._post_observe:
             self._measure(idx)
 
+    def _refill_noise(self, i: int) -> None:
+        """Member i's next NOISE_BLOCK steps of measurement noise, from its generator."""
+        self._noise_block[i] = self._noise_rngs[i].standard_normal(
+            (NOISE_BLOCK, self._noise_width))
+        self._noise_pos[i] = 0
+
     def _measure(self, idx: np.ndarray) -> None:
         """Sensor noise and the estimator's preview, for members idx (after the kernel)."""
         if self._noise_width:
-            pos = self._noise_pos
-            for i in idx[pos[idx] >= NOISE_BLOCK].tolist():
-                self._noise_block[i] = self._noise_rngs[i].standard_normal(
-                    (NOISE_BLOCK, self._noise_width))
-                pos[i] = 0
-            draws = self._noise_block[idx, pos[idx]]
-            pos[idx] += 1
-            if self.config.sensor_noise > 0.0:
-                add_noise(idx, np.ascontiguousarray(draws[:, :N_SENSORS]), self._noise,
-                          self._inv_scales, self.sensors, self.obs)
-            if self.config.speed_noise > 0.0:
-                self.speed_measured[idx] = self._speed_biased[idx] * (
-                    1.0 + self.config.speed_noise * draws[:, -1])
-                self.obs[idx, SPEED_ENTRY] = np.clip(self.speed_measured[idx] / SPEED_SCALE,
-                                                     -OBS_BOUND, OBS_BOUND)
+            if add_measurement_noise(idx, self._noise_block, self._noise_pos, self._noise,
+                                     self._inv_scales, self.sensors, self.obs,
+                                     self.config.speed_noise, self._speed_biased,
+                                     self.speed_measured):
+                for i in idx[self._noise_pos[idx] >= NOISE_BLOCK].tolist():
+                    self._refill_noise(i)
         if self.estimator is not None and idx.size:
             if idx is self._every:  # every member: views, no copies
                 est = self.estimator.update(idx, self.sensors, self.actuator_force,
