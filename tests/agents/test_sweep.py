@@ -28,12 +28,15 @@ TINY = {
     "name": "tiny", "timesteps": 300, "grid": {"algo": ["sac", "td3"], "seed": [0, 1]},
     "train": {"episode_seconds": 1.0, "eval_freq": 100, "eval_episodes": 1,
               "checkpoint_freq": 100, "final_eval_episodes": 0, "net_arch": [16, 16],
-              "algo_kwargs": {"learning_starts": 50, "batch_size": 32}},
+              "n_envs": 2,
+              "algo_kwargs": {"learning_starts": 50, "batch_size": 32, "buffer_size": 2000}},
     "resources_per_trial": {"cpu": 1}, "max_concurrent_trials": 2, "max_failures": 2}
 
 
 def _write(tmp_path: Path, **changes) -> Path:
     spec = {**TINY, **changes}
+    if "algo" not in spec["grid"]:  # TINY's algo_kwargs are the off-policy algorithms'
+        spec["train"] = {**spec["train"], "algo": "sac"}
     path = tmp_path / "sweep.yaml"
     path.write_text(yaml.safe_dump(spec))
     return path
@@ -81,7 +84,7 @@ def test_grid_sweep_writes_runs_that_evaluate_reads(tmp_path, local_ray, monkeyp
                           "--speeds", "20", "--events", "none", "--out", str(out),
                           "--no-plots"]) == 0
     table = (out / "results.md").read_text()
-    assert all(r.name in table for r in runs)
+    assert all(f"| {algo}-blind-s{seed} |" in table for algo, seed in names)
 
 
 @pytest.mark.slow
@@ -93,7 +96,7 @@ def test_optuna_search_samples_the_space(tmp_path, local_ray):
     sweep.run_sweep(config, tmp_path / "storage")
     runs = sweep.finished_runs(tmp_path / "storage")
     assert len(runs) == 2
-    kwargs = [json.loads((r / "config.json").read_text())["algo_kwargs"] for r in runs]
+    kwargs = [json.loads((r / "config.json").read_text())["hyperparams"] for r in runs]
     assert all(1e-4 <= k["learning_rate"] <= 1e-2 and k["batch_size"] in (16, 32)
                and k["learning_starts"] == 50 for k in kwargs)
     assert kwargs[0]["learning_rate"] != kwargs[1]["learning_rate"]
