@@ -241,6 +241,20 @@ def _check_algo_value(key: str, value: Any, default: Any, source: str) -> Any:
     return value
 
 
+def _check_mapping(name: str, value: Any, kinds: dict[str, Any], source: str,
+                   what: str) -> dict[str, Any]:
+    """``value`` as a dict of known keys of checked types (ValueError naming the key)."""
+    if not isinstance(value, dict):
+        raise ValueError(f"{_where(source, name)} must be {what}, got {value!r}")
+    out = {}
+    for k, v in value.items():
+        if k not in kinds:
+            raise ValueError(f"{_where(source, name)}: unknown key {k!r}; allowed: "
+                             f"{sorted(kinds)}")
+        out[k] = _check_type(f"{name}.{k}", v, kinds[k], source)
+    return out
+
+
 def parse_recipe(algo: str, entry: dict[str, Any], source: str = "") -> Recipe:
     """Check one environment's entry of a recipe file and return it as a :class:`Recipe`.
 
@@ -276,25 +290,13 @@ def parse_recipe(algo: str, entry: dict[str, Any], source: str = "") -> Recipe:
     if normalize is False:
         normalize = None
     if normalize is not None:
-        if not isinstance(normalize, dict):
-            raise ValueError(f"{_where(source, 'normalize')} must be a bool or a dict, "
-                             f"got {normalize!r}")
-        for k, v in normalize.items():
-            if k not in _NORMALIZE_KEYS:
-                raise ValueError(f"{_where(source, 'normalize')}: unknown key {k!r}; allowed: "
-                                 f"{sorted(_NORMALIZE_KEYS)}")
-            normalize[k] = _check_type(f"normalize.{k}", v, _NORMALIZE_KEYS[k], source)
+        normalize = _check_mapping("normalize", normalize, _NORMALIZE_KEYS, source,
+                                   "a bool or a dict")
         if "gamma" in normalize:
             _check_range("gamma", normalize["gamma"], source)
     policy_kwargs = _literal(entry.get("policy_kwargs", {}), "policy_kwargs", source)
-    if not isinstance(policy_kwargs, dict):
-        raise ValueError(f"{_where(source, 'policy_kwargs')} must be a dict, "
-                         f"got {policy_kwargs!r}")
-    for k, v in policy_kwargs.items():
-        if k not in _POLICY_KEYS:
-            raise ValueError(f"{_where(source, 'policy_kwargs')}: unknown key {k!r}; allowed: "
-                             f"{sorted(_POLICY_KEYS)}")
-        policy_kwargs[k] = _check_type(f"policy_kwargs.{k}", v, _POLICY_KEYS[k], source)
+    policy_kwargs = _check_mapping("policy_kwargs", policy_kwargs, _POLICY_KEYS, source,
+                                   "a dict")
     net = policy_kwargs.get("net_arch")
     sizes = (net if isinstance(net, list) else
              [s for part in (net or {}).values() for s in part] if isinstance(net, dict) else [])
