@@ -41,7 +41,15 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from agents.hyperparams import ENV_ID, Recipe, load_recipe, parse_recipe
+from agents.hyperparams import (
+    ENV_ID,
+    FEATURES_WRAPPER,
+    ROADS_WRAPPER,
+    SCALED_REWARD_WRAPPER,
+    Recipe,
+    load_recipe,
+    parse_recipe,
+)
 from agents.training import (
     ALGOS,
     OBSERVATIONS,
@@ -63,9 +71,6 @@ VEC_ENVS = ("batched", "subproc", "dummy")
 _CKPT = re.compile(r"^ckpt_(\d+)_steps\.zip$")
 _VALIDATION_CELLS = [("A", 10.0, "none"), ("C", 20.0, "bump"), ("E", 30.0, "none"),
                      ("C", 10.0, "pothole"), ("E", 20.0, "bump"), ("A", 30.0, "pothole")]
-_ROADS = "agents.training.RandomRoadWrapper"
-_SCALED = "agents.training.RoadScaledReward"
-_FEATURES = "agents.features.MountVelocityWrapper"
 _ROAD_DEFAULTS = {"classes": "A,B,C,D,E", "speeds": "10:30", "events": "none,bump,pothole",
                   "episodes_per_drive": 1}
 
@@ -171,10 +176,10 @@ def _policy_kwargs_text(kwargs: dict[str, Any]) -> str:
 
 def _roads(args: argparse.Namespace, recipe: Recipe) -> dict[str, Any]:
     """Training roads: the command line over the recipe's RandomRoadWrapper over defaults."""
-    from_recipe = recipe.wrapper_kwargs(_ROADS) or {}
+    from_recipe = recipe.wrapper_kwargs(ROADS_WRAPPER) or {}
     unknown = sorted(set(from_recipe) - set(_ROAD_DEFAULTS))
     if unknown:
-        raise ValueError(f"{recipe.source}: env_wrapper {_ROADS}: unknown argument "
+        raise ValueError(f"{recipe.source}: env_wrapper {ROADS_WRAPPER}: unknown argument "
                          f"{unknown[0]!r}; allowed: {sorted(_ROAD_DEFAULTS)}")
     roads = {**_ROAD_DEFAULTS, **from_recipe}
     for flag, key in (("road_classes", "classes"), ("speeds", "speeds"), ("events", "events"),
@@ -394,8 +399,8 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
     roads = dict(cfg["roads"])
     per_drive = roads.pop("episodes_per_drive")
     draws = RoadDraws.parse(**roads)
-    scaled = recipe.wrapper_kwargs(_SCALED) is not None
-    features = recipe.wrapper_kwargs(_FEATURES) is not None
+    scaled = recipe.wrapper_kwargs(SCALED_REWARD_WRAPPER) is not None
+    features = recipe.wrapper_kwargs(FEATURES_WRAPPER) is not None
     batched = cfg.get("vec_env", "batched") == "batched"
     if batched:
         venv = VecMonitor(HalfCarVecEnv(n, draws=draws, episodes_per_drive=per_drive,

@@ -72,14 +72,16 @@ class MountVelocity:
     def advance(self, obs: np.ndarray, rows: Any = slice(None)) -> np.ndarray:
         """One control step of members ``rows`` on their observations ``obs`` (k, n_obs);
         returns those observations with the features appended (float32)."""
-        acc = np.asarray(obs, dtype=np.float64)[:, _ACC] * BODY_ACC_SCALE
-        self.v[rows] = self.lam * self.v[rows] + self.dt * acc
+        self.v[rows] = self._next(obs, rows)
         return self.append(obs, self.v[rows])
 
     def peek(self, obs: np.ndarray, rows: Any) -> np.ndarray:
         """What :meth:`advance` would return, without changing the state."""
+        return self.append(obs, self._next(obs, rows))
+
+    def _next(self, obs: np.ndarray, rows: Any) -> np.ndarray:
         acc = np.asarray(obs, dtype=np.float64)[:, _ACC] * BODY_ACC_SCALE
-        return self.append(obs, self.lam * self.v[rows] + self.dt * acc)
+        return self.lam * self.v[rows] + self.dt * acc
 
     @staticmethod
     def append(obs: np.ndarray, v: np.ndarray) -> np.ndarray:

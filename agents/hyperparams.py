@@ -30,11 +30,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ENV_ID", "Recipe", "load_recipe", "parse_recipe", "KNOWN_WRAPPERS"]
+__all__ = ["ENV_ID", "Recipe", "load_recipe", "parse_recipe", "KNOWN_WRAPPERS", "ROADS_WRAPPER",
+           "SCALED_REWARD_WRAPPER", "FEATURES_WRAPPER"]
 
 ENV_ID = "road_env/HalfCar-v0"
-KNOWN_WRAPPERS = ("agents.training.RandomRoadWrapper", "agents.training.RoadScaledReward",
-                  "agents.features.MountVelocityWrapper")
+ROADS_WRAPPER = "agents.training.RandomRoadWrapper"
+SCALED_REWARD_WRAPPER = "agents.training.RoadScaledReward"
+FEATURES_WRAPPER = "agents.features.MountVelocityWrapper"
+KNOWN_WRAPPERS = (ROADS_WRAPPER, SCALED_REWARD_WRAPPER, FEATURES_WRAPPER)
 """The ``env_wrapper`` entries train.py knows (it runs their batched equivalents)."""
 
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_wrapper",

@@ -3,9 +3,10 @@
 RLlib builds its environments on its env runners from a name and an ``env_config`` dict;
 :func:`register` registers :data:`ENV_NAME` with :func:`env_creator`, whose ``env_config``
 is the keyword arguments of ``gym.make("road_env/HalfCar-v0", ...)``
-(:class:`road_env.HalfCarEnv`), with one convenience: ``params`` may name a vehicle of
-:data:`agents.training.VEHICLES` (``"paper"``, ``"typical_passenger_car"``) as well as be a
-:class:`road_env.VehicleParams`. Episodes are cut at ``episode_seconds`` (Gymnasium's
+(:class:`road_env.HalfCarEnv`), with one convenience: ``params`` may name a benchmark vehicle of
+:data:`agents.training.VEHICLES` (its car and actuator lag,
+:func:`agents.training.vehicle_settings`) as well as be a :class:`road_env.VehicleParams`.
+Episodes are cut at ``episode_seconds`` (Gymnasium's
 ``TimeLimit``), as for stable-baselines3 in :mod:`agents.training`. Example::
 
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -41,11 +42,11 @@ def env_creator(env_config: dict[str, Any] | None = None) -> Any:
     import gymnasium as gym
 
     import road_env  # noqa: F401  (registers the env on the env runner)
-    from agents.training import vehicle_params
+    from agents.training import vehicle_settings
 
     kwargs = dict(env_config or {})
-    if isinstance(kwargs.get("params"), str):
-        kwargs["params"] = vehicle_params(kwargs["params"])
+    if isinstance(kwargs.get("params"), str):  # a benchmark vehicle: its car and actuators
+        kwargs = {**kwargs, **vehicle_settings(kwargs["params"])}
     steps = round(kwargs.get("episode_seconds", 10.0) / kwargs.get("control_dt", 0.01))
     return gym.make("road_env/HalfCar-v0", max_episode_steps=steps, **kwargs)
 

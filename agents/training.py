@@ -510,10 +510,11 @@ class TrainedAgent:
         self.family = (f"{self.config['algo']}-{self.config['observation']}"
                        if "algo" in self.config and "observation" in self.config
                        else self.name)
-        wrappers = self.config.get("hyperparams", {}).get("env_wrapper", [])
-        wrappers = [wrappers] if isinstance(wrappers, str | dict) else wrappers
-        self.features = any((w if isinstance(w, str) else next(iter(w), None))
-                            == "agents.features.MountVelocityWrapper" for w in wrappers)
+        from agents.hyperparams import FEATURES_WRAPPER, parse_recipe
+
+        recipe = (parse_recipe(self.config["algo"], self.config["hyperparams"])
+                  if "hyperparams" in self.config else None)
+        self.features = recipe is not None and recipe.wrapper_kwargs(FEATURES_WRAPPER) is not None
         self.control_dt = float(self.config.get("env_kwargs", {}).get("control_dt", 0.01))
         self._filter: Any = None
         from stable_baselines3 import PPO, SAC, TD3

@@ -28,8 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from agents.hyperparams import FEATURES_WRAPPER, ROADS_WRAPPER, SCALED_REWARD_WRAPPER
+
 ROOT = Path(__file__).resolve().parent.parent
-_ROADS = {"agents.training.RandomRoadWrapper": {
+_ROADS = {ROADS_WRAPPER: {
     "classes": "A,B,C,D,E", "speeds": "10:30", "events": "none,bump,pothole",
     "episodes_per_drive": 6}}
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -42,9 +44,9 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
                                                     "net_arch=[64, 64])"}),
     "no-velocity-inputs": ("without the mount-velocity features (the memoryless blind "
                            "observation only)",
-                           {"env_wrapper": [_ROADS, "agents.training.RoadScaledReward"]}),
+                           {"env_wrapper": [_ROADS, SCALED_REWARD_WRAPPER]}),
     "no-road-scale": ("the reward not divided by the road's Gd(n0) v (classes A-E span 256x)",
-                      {"env_wrapper": [_ROADS, "agents.features.MountVelocityWrapper"]}),
+                      {"env_wrapper": [_ROADS, FEATURES_WRAPPER]}),
     "squash": ("tanh-squashed actions instead of a Gaussian clipped to [-1, 1]",
                {"policy_kwargs": "dict(log_std_init=-2.0, net_arch=[64, 64], "
                                  "squash_output=True)"}),

@@ -157,7 +157,7 @@ class HalfCarVectorEnv(VectorEnv):
                 self._seeded[i] = True
             self._settings[i] = settings if options is not None else self._settings_for(
                 i, settings)
-        self.drive_started = fresh
+        self.drive_started[:] = fresh
         if fresh.any():
             idx = np.flatnonzero(fresh)
             self.core.reset(idx.tolist(), [self._rngs[i] for i in idx],
@@ -181,7 +181,7 @@ class HalfCarVectorEnv(VectorEnv):
         a = np.ascontiguousarray(check_action(actions, (self.num_envs, 2)))
         restart = self._autoreset
         active = ~restart
-        self.drive_started = np.zeros(self.num_envs, dtype=np.bool_)
+        self.drive_started[:] = False
         rewards = core.step(a, core.all_active if not restart.any() else active).copy()
         if restart.any():
             self._restart(restart)
@@ -239,7 +239,7 @@ class HalfCarVectorEnv(VectorEnv):
         if not self.config.continue_drive:
             fresh = members.copy()
         fresh |= members & np.array([st["event"] != "none" for st in self._settings])
-        self.drive_started = fresh
+        self.drive_started[:] = fresh
         if fresh.any():
             idx = np.flatnonzero(fresh)
             for i in idx.tolist():

@@ -12,6 +12,20 @@ from agents.training import RoadDraws, make_env
 from agents.vec_env import HalfCarVecEnv
 
 
+def _step_both(batched, dummy, action, t):
+    """One step of both vector envs: observations, rewards, dones and terminal observations
+    equal; returns the dones and both infos."""
+    ob, rb, db, ib = batched.step(action)
+    od, rd, dd, id_ = dummy.step(action)
+    np.testing.assert_array_equal(ob, od, err_msg=f"step {t}")
+    np.testing.assert_array_equal(rb, rd)
+    np.testing.assert_array_equal(db, dd)
+    for i in np.flatnonzero(dd):
+        np.testing.assert_array_equal(ib[i]["terminal_observation"],
+                                      id_[i]["terminal_observation"])
+    return dd, ib, id_
+
+
 @pytest.mark.parametrize("kwargs", [
     {"observation": "oracle", "road_class": "C", "episode_seconds": 0.3},
     # terminations (new drives) among truncations (continued drives)
@@ -28,14 +42,8 @@ def test_batched_vec_env_equals_dummy_vec_env_step_for_step(kwargs):
     actions = np.random.default_rng(1).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
     ends = {"terminal": 0, "truncated": 0}
     for t in range(steps):
-        ob, rb, db, ib = batched.step(actions[t])
-        od, rd, dd, id_ = dummy.step(actions[t])
-        np.testing.assert_array_equal(ob, od, err_msg=f"step {t}")
-        np.testing.assert_array_equal(rb, rd)
-        np.testing.assert_array_equal(db, dd)
+        dd, ib, id_ = _step_both(batched, dummy, actions[t], t)
         for i in np.flatnonzero(dd):
-            np.testing.assert_array_equal(ib[i]["terminal_observation"],
-                                          id_[i]["terminal_observation"])
             assert ib[i]["TimeLimit.truncated"] == id_[i]["TimeLimit.truncated"]
             ends["truncated" if id_[i]["TimeLimit.truncated"] else "terminal"] += 1
         for i in range(n):
@@ -77,14 +85,7 @@ def test_drawn_drives_equal_random_road_wrappers_step_for_step(kwargs):
     actions = np.random.default_rng(2).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
     speeds = set()
     for t in range(steps):
-        ob, rb, db, ib = batched.step(actions[t])
-        od, rd, dd, id_ = dummy.step(actions[t])
-        np.testing.assert_array_equal(ob, od, err_msg=f"step {t}")
-        np.testing.assert_array_equal(rb, rd)
-        np.testing.assert_array_equal(db, dd)
-        for i in np.flatnonzero(dd):
-            np.testing.assert_array_equal(ib[i]["terminal_observation"],
-                                          id_[i]["terminal_observation"])
+        _step_both(batched, dummy, actions[t], t)
         speeds.update(np.round(batched.venv.core.speed, 6).tolist())
     # the sub-envs drove several drawn drives each, some continued, some new
     assert len(speeds) > 2 * n
