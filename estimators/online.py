@@ -138,7 +138,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.signal import bilinear, butter
 
 from road_env.comfort import sos_section, sos_step
-from road_env.layout import record
+from road_env.layout import record, record_reader
 from road_env.validation import check_nonnegative, check_positive
 
 from ._checks import batch_error, check_batch, check_count, check_indices
@@ -154,7 +154,8 @@ _F_HP, _F_LP, _F_INT = 0, 1, 2
 
 
 class Settings(NamedTuple):
-    """The scalar settings the update kernel reads (passed as ``layout.record(...)``);
+    """The scalar settings the update kernel reads (passed as ``layout.record(...)``, read
+    back by ``_read_settings``);
     counts of control steps are held as floats, as the kernel compares them with floats."""
 
     lam_body: float  # forgetting factor of the body fit, exp(-dt / memory)
@@ -173,6 +174,10 @@ class Settings(NamedTuple):
     min_rows: float  # rows the delay fit needs since its last restart
     force_rows: float  # forced rows the body fit needs before its model is used under force
     rear_blend: float  # 1: the rear-now reference takes the rear estimate's high band; 0: not
+
+
+_read_settings = record_reader(Settings)
+
 # Per-member delay state (dstate columns): the lag in use [samples], the lag the delay-fit
 # rows were started with, rows since then, the centre of the candidate lags, rows of the
 # candidate fits.
@@ -421,8 +426,8 @@ def _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy, m
             dstate[i, _D_CAND_ROWS] = 0.0
             cand[i] = 0.0
     if abs(lag - dstate[i, _D_LAG]) > 1e-9:
-        _set_lag(i, lag, int(cfg[0].lead), taps, k0, dstate)
-    if abs(lag - dstate[i, _D_LAG_ROWS]) > cfg[0].delay_reset * dstate[i, _D_LAG_ROWS]:
+        _set_lag(i, lag, int(cfg.lead), taps, k0, dstate)
+    if abs(lag - dstate[i, _D_LAG_ROWS]) > cfg.delay_reset * dstate[i, _D_LAG_ROWS]:
         dstate[i, _D_LAG_ROWS] = lag
         dstate[i, _D_ROWS] = 0.0
         d_za[i] = 0.0
@@ -490,7 +495,7 @@ _POOL: list[ThreadPoolExecutor] = []  # one pool per process, made on first use
 
 
 @njit(cache=True, nogil=True)
-def _update_kernel(idx, sensors, force, speed, min_speed, started, cfg, bq, fit_sos, ins_sos,
+def _update_kernel(idx, sensors, force, speed, min_speed, started, settings, bq, fit_sos, ins_sos,
                    ref_sos, taps, k0, dstate, cand, steps, zf, zb, zi, zr, ring, iring, ering,
                    pos, count, b_aa, b_ay, gain, body_ok, frows, d_za, d_zy, d_aa, d_ay, d_yy,
                    coef, ready, road_est, out):
@@ -512,14 +517,15 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, cfg, bq, fit_
     code = check_batch(idx, sensors, force, speed, min_speed, steps.shape[0], started)
     if code != 0:
         return code
+    cfg = _read_settings(settings)
     length = ring.shape[1]
-    lead = int(cfg[0].lead)
+    lead = int(cfg.lead)
     half = taps.shape[1] // 2
-    dt = cfg[0].dt
-    lam_b = cfg[0].lam_body
-    lam_d = cfg[0].lam_delay
-    lam_x = cfg[0].lam_candidates
-    refit = int(cfg[0].refit_every)
+    dt = cfg.dt
+    lam_b = cfg.lam_body
+    lam_d = cfg.lam_delay
+    lam_x = cfg.lam_candidates
+    refit = int(cfg.refit_every)
     reg = np.empty(N_BODY)
     hreg = np.empty(N_BODY)
     x = np.empty((2, N_CORNER))
@@ -561,7 +567,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, cfg, bq, fit_
         # choice change only the input, so neither causes a step in the displacement).
         forced = u1 != 0.0 or u2 != 0.0
         frows[i, 0] = lam_b * frows[i, 0] + (1.0 if forced else 0.0)
-        model = body_ok[i] and (not forced or frows[i, 1] >= cfg[0].force_rows)
+        model = body_ok[i] and (not forced or frows[i, 1] >= cfg.force_rows)
         if model:
             acc1 = 0.0
             acc2 = 0.0
@@ -604,7 +610,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, cfg, bq, fit_
         k = steps[i]
         # Candidate fits: the delay relation by least squares, rear now against the front
         # `centre + c - 1` samples ago (integer lags: plain ring reads).
-        if k > cfg[0].delay_start:
+        if k > cfg.delay_start:
             ctr = int(dstate[i, _D_CENTRE])
             for c in range(N_CAND):
                 q = (p - ctr - c + 1) % length
@@ -624,7 +630,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, cfg, bq, fit_
             dstate[i, _D_CAND_ROWS] += 1.0
         # Delay-relation row at time t - lead (rear) vs t - lead - tau (front); unknowns
         # [rear a_w, dl, rate, u, front a_w, dl, rate, u].
-        if k > cfg[0].delay_start:
+        if k > cfg.delay_start:
             y = 0.0
             for c in range(2):
                 base = (N_CORNER - 1) * (1 - c)
@@ -662,20 +668,20 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, cfg, bq, fit_
                     d_aa[i, j, q] = lam_d * d_aa[i, j, q] + arow[j] * arow[q]
             d_yy[i] = lam_d * d_yy[i] + y * y
             dstate[i, _D_ROWS] += 1.0
-        if k >= cfg[0].body_start and (k - int(cfg[0].body_start)) % refit == 0:
-            if _refit_body(i, cfg[0].ridge, b_aa, b_ay, gain, body_ok):
+        if k >= cfg.body_start and (k - int(cfg.body_start)) % refit == 0:
+            if _refit_body(i, cfg.ridge, b_aa, b_ay, gain, body_ok):
                 frows[i, 1] = frows[i, 0]
-        if (k >= cfg[0].track_start and (k - int(cfg[0].track_start)) % refit == 0
-                and dstate[i, _D_CAND_ROWS] >= cfg[0].track_start - cfg[0].delay_start):
+        if (k >= cfg.track_start and (k - int(cfg.track_start)) % refit == 0
+                and dstate[i, _D_CAND_ROWS] >= cfg.track_start - cfg.delay_start):
             _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy,
                          length - 2.0 * lead - 8.0)
-        if (k >= cfg[0].warmup and (k - int(cfg[0].warmup)) % refit == 0
-                and (dstate[i, _D_ROWS] >= cfg[0].min_rows
-                     or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg[0].min_rows))):
-            _refit_delay(i, cfg[0].ridge, cfg[0].iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
+        if (k >= cfg.warmup and (k - int(cfg.warmup)) % refit == 0
+                and (dstate[i, _D_ROWS] >= cfg.min_rows
+                     or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows))):
+            _refit_delay(i, cfg.ridge, cfg.iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
                          ready)
         preview_from_history(ering[i], p, count[i] - 1, dstate[i, _D_LAG], out[r])
-        blend_reference(out[r], dstate[i, _D_LAG], ref_sos, zr[i], cfg[0].rear_blend > 0.0)
+        blend_reference(out[r], dstate[i, _D_LAG], ref_sos, zr[i], cfg.rear_blend > 0.0)
         for c in range(out.shape[1]):  # never hand out a non-finite value
             if not math.isfinite(out[r, c]):
                 out[r, c] = 0.0

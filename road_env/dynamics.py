@@ -55,8 +55,9 @@ from road_env.layout import (
     LANES,
     N_DOF,
     record,
+    record_reader,
 )
-from road_env.params import VehicleParams
+from road_env.params import VehicleParams, read_vehicle
 
 __all__ = [
     "N_DOF",
@@ -241,7 +242,7 @@ class ModelConstants(NamedTuple):
 @njit(cache=True)
 def model_constants(p):
     """The :class:`ModelConstants` of the parameter record ``VehicleParams.as_record()``."""
-    r = p[0]
+    r = read_vehicle(p)
     return ModelConstants(r.l_1, r.l_2, r.k_b1, r.k_b2, r.beta_1, r.beta_2,
                           r.k_w1 * r.beta_3, r.k_w2 * r.beta_3, r.k_w1, r.k_w2)
 
@@ -343,6 +344,9 @@ class NewmarkConstants(NamedTuple):
     gamma: float
 
 
+_read_newmark = record_reader(NewmarkConstants)
+
+
 def newmark_constants(dt: float, gamma: float = 0.5, beta: float = 0.25) -> NewmarkConstants:
     """The Newmark constants (Eq. 11-12) of step ``dt`` (s) and parameters gamma, beta."""
     a0 = 1.0 / (beta * dt * dt)
@@ -357,8 +361,7 @@ def newmark_constants(dt: float, gamma: float = 0.5, beta: float = 0.25) -> Newm
 @njit(cache=True)
 def newmark_tuple(rec):
     """The :class:`NewmarkConstants` of ``record(newmark_constants(...))``, in compiled code."""
-    r = rec[0]
-    return NewmarkConstants(r.a_0, r.a_1, r.a_2, r.a_3, r.a_4, r.a_5, r.dt, r.gamma)
+    return _read_newmark(rec)
 
 
 def effective_stiffness(params: VehicleParams, nm: NewmarkConstants) -> np.ndarray:

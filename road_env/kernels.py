@@ -16,8 +16,6 @@ one, bit for bit.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 from numba import njit
 
@@ -60,6 +58,8 @@ from road_env.layout import (
     STATE_C,
     STATE_CMD,
     STATE_U,
+    StepSettings,
+    read_step_settings,
 )
 from road_env.observation import observe_one
 from road_env.reward import ACCUMULATED_TERMS, REWARD_TERMS, STATUS_BUMP_STOP, accumulate_lanes
@@ -74,30 +74,6 @@ STATUS_MESSAGES = {
 """What each non-zero status code of a step means."""
 
 _TERMINATION = REWARD_TERMS.index("termination")
-
-
-class StepSettings(NamedTuple):
-    """The scalar settings the step kernel reads (passed as ``layout.record(...)``)."""
-
-    nsub: int  # Newmark substeps per control step
-    tol: float  # Newton tolerance (relative residual)
-    max_iter: int  # Newton iteration cap
-    lag: float  # exp(-sim_dt / actuator_tau), 0 for an ideal actuator
-    inv_rattle2: float  # 1 / rattle_space^2 [1/m^2]
-    inv_static_front: float  # 1 / static front tyre load [1/N]
-    inv_static_rear: float  # 1 / static rear tyre load [1/N]
-    max_force: float  # [N]
-    semi: int  # 1: semi-active dampers (the action sets the coefficients), 0: active
-    damper_min: float  # semi-active coefficient at action -1 [N s/m]
-    damper_max: float  # semi-active coefficient at action +1 [N s/m]
-    bump_stop: float  # [m]
-    w_comfort: float
-    w_travel: float
-    w_tyre_load: float
-    w_actuator: float
-    termination_penalty: float
-    preview_steps: int
-    mode: int  # observation mode, road_env.observation.MODE_*
 
 
 @njit(inline="always")
@@ -314,14 +290,14 @@ def step_kernel(action, active, state, zi, road, k, steps, speed, n_valid, p, md
     md = (mdiag[0], mdiag[1], mdiag[2], mdiag[3], mdiag[4])
     c = model_constants(p)
     nmt = newmark_tuple(nm)
-    cfg = settings[0]
+    cfg = read_step_settings(settings)
     for b in range(0, m, LANES):
         _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
                     rewards, iters, status, power, kt, ct, md, c, nmt, pc)
     for r in range(m):
         i = mem[r]
         steps[i] += 1
-        observe_one(i, state, road, k, speed, n_valid, p, inv_scales, settings, sensors, obs)
+        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs)
     return 0
 
 

@@ -20,9 +20,11 @@ Code outside the environment core reads these through the core's accessors
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple, get_type_hints
 
 import numpy as np
+from numba import njit
 
 __all__ = ["DOF", "N_DOF", "STATE_X", "STATE_V", "STATE_A", "STATE_U", "STATE_C", "STATE_CMD",
            "STATE_SIZE",
@@ -31,7 +33,7 @@ __all__ = ["DOF", "N_DOF", "STATE_X", "STATE_V", "STATE_A", "STATE_U", "STATE_C"
            "B_FALLBACK", "B_CONST", "BLOCK_ROWS", "B_CMD1", "B_CMD2", "B_SUBSTEPS", "B_ITERS_TOTAL",
            "B_CODE", "B_WK_OUT", "B_ACC", "B_WK_STATE", "B_COEF1", "B_COEF2", "B_POWER",
            "K_KBAR", "K_C", "K_M", "K_MODEL", "K_INV_STATIC", "CAR_CONSTANTS",
-           "record", "record_dtype"]
+           "record", "record_reader", "StepSettings", "read_step_settings"]
 
 DOF: tuple[str, ...] = ("seat", "body_bounce", "body_pitch", "wheel_front", "wheel_rear")
 """Degrees of freedom in state order: z_d, z_b, phi_b, z_w1, z_w2 (paper Eq. 1-9)."""
@@ -91,18 +93,29 @@ BLOCK_ROWS = B_CONST + CAR_CONSTANTS
 _NUMPY_TYPES = {float: np.float64, int: np.int64}
 
 
-def record_dtype(cls: type[NamedTuple]) -> np.dtype:
-    """The structured dtype with the fields of the NamedTuple class ``cls``, in order
-    (``float`` fields as float64, ``int`` fields as int64)."""
-    hints = get_type_hints(cls)
-    return np.dtype([(name, _NUMPY_TYPES[hints[name]]) for name in cls._fields])
-
-
 def record(values: NamedTuple) -> np.ndarray:
-    """``values`` as a one-element structured array, the form compiled kernels take:
-    a kernel reads ``rec[0].name``. (Numba types a NamedTuple argument field by field on
-    every call, an array once.)"""
-    return np.array([tuple(values)], dtype=record_dtype(type(values)))
+    """``values`` as a float64 array in field order (int fields held exactly), the form
+    compiled kernels take: a kernel reads it back into the NamedTuple with
+    :func:`record_reader`. (Numba types a NamedTuple argument field by field on every
+    call, and a structured array through a slow path; a float64 array it types at once.)"""
+    return np.array([float(v) for v in values], dtype=np.float64)
+
+
+def record_reader(cls: type[NamedTuple]) -> Callable[[np.ndarray], NamedTuple]:
+    """The compiled function that reads ``record(values)`` back into ``cls(...)`` (int
+    fields as int64), inlined where it is called: kernels read the fields by name."""
+    hints = get_type_hints(cls)
+    for name in cls._fields:
+        if hints[name] not in _NUMPY_TYPES:
+            raise TypeError(f"field {name!r} of {cls.__name__} must be int or float, "
+                            f"got {hints[name]!r}")
+    fields = ", ".join(f"{'int' if hints[name] is int else 'float'}(rec[{j}])"
+                       for j, name in enumerate(cls._fields))
+    namespace: dict = {"cls": cls}
+    exec(f"def read(rec):\n    return cls({fields})\n", namespace)  # noqa: S102
+    read = namespace["read"]
+    read.__doc__ = f"``{cls.__name__}`` of a record of its fields (road_env.layout.record)."
+    return njit(inline="always")(read)
 
 
 # Rows the environment's step kernel (road_env.kernels) appends to the Newmark block:
@@ -118,3 +131,32 @@ B_WK_OUT = B_POWER + 1  # Wk-weighted seat acceleration of the substep [m/s^2]
 N_ACCUMULATED = 4  # reward terms that are means over the substeps (road_env.reward)
 B_ACC = B_WK_OUT + 1  # their sums, in REWARD_TERMS order
 B_WK_STATE = B_ACC + N_ACCUMULATED  # Wk filter state: rows (z0, z1) per second-order section
+
+
+# ------------------------------------------------------------------ the step settings
+class StepSettings(NamedTuple):
+    """The scalar settings the step kernel reads (:mod:`road_env.kernels`, passed as
+    ``record(...)``)."""
+
+    nsub: int  # Newmark substeps per control step
+    tol: float  # Newton tolerance (relative residual)
+    max_iter: int  # Newton iteration cap
+    lag: float  # exp(-sim_dt / actuator_tau), 0 for an ideal actuator
+    inv_rattle2: float  # 1 / rattle_space^2 [1/m^2]
+    inv_static_front: float  # 1 / static front tyre load [1/N]
+    inv_static_rear: float  # 1 / static rear tyre load [1/N]
+    max_force: float  # [N]
+    semi: int  # 1: semi-active dampers (the action sets the coefficients), 0: active
+    damper_min: float  # semi-active coefficient at action -1 [N s/m]
+    damper_max: float  # semi-active coefficient at action +1 [N s/m]
+    bump_stop: float  # [m]
+    w_comfort: float
+    w_travel: float
+    w_tyre_load: float
+    w_actuator: float
+    termination_penalty: float
+    preview_steps: int
+    mode: int  # observation mode, road_env.observation.MODE_*
+
+
+read_step_settings = record_reader(StepSettings)

@@ -32,7 +32,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from road_env.layout import N_DOF, STATE_A, STATE_C, STATE_CMD, STATE_U, STATE_V, STATE_X
+from road_env.dynamics import model_constants
+from road_env.layout import (
+    N_DOF,
+    STATE_A,
+    STATE_C,
+    STATE_CMD,
+    STATE_U,
+    STATE_V,
+    STATE_X,
+    read_step_settings,
+)
 from road_env.simulation import SENSOR_CHANNELS, sensor_row
 
 __all__ = [
@@ -124,14 +134,14 @@ def observation_layout(observation: str, preview_steps: int,
 
 
 @njit(cache=True, nogil=True)
-def observe_one(i, state, road, k, speed, n_valid, p, inv_scales, settings, sensors, obs):
+def observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs):
     """Sensors (physical) and scaled observation of member i from its state and road (the
-    estimated preview is written by :func:`write_estimate`). ``settings`` is the step
-    kernel's record (:class:`road_env.kernels.StepSettings`)."""
-    cfg = settings[0]
+    estimated preview is written by :func:`write_estimate`). ``c`` is the vehicle's
+    :class:`road_env.dynamics.ModelConstants`, ``cfg`` the step kernel's
+    :class:`road_env.layout.StepSettings`."""
     s = state[i]
     sensor_row(s[STATE_X:STATE_X + N_DOF], s[STATE_V:STATE_V + N_DOF],
-               s[STATE_A:STATE_A + N_DOF], p[0].l_1, p[0].l_2, sensors[i])
+               s[STATE_A:STATE_A + N_DOF], c.l_1, c.l_2, sensors[i])
     for c in range(N_SENSORS):
         obs[i, c] = sensors[i, c] * inv_scales[c]
     if cfg.semi:  # the damper coefficients acting now, then the commanded ones (the last
@@ -173,9 +183,12 @@ def observe_one(i, state, road, k, speed, n_valid, p, inv_scales, settings, sens
 @njit(cache=True)
 def observe_members(idx, state, road, k, speed, n_valid, p, inv_scales, settings, sensors,
                     obs):
-    """:func:`observe_one` for every member of idx."""
+    """:func:`observe_one` for every member of idx (``p`` the vehicle's record
+    ``VehicleParams.as_record()``, ``settings`` the ``record`` of the step settings)."""
+    c = model_constants(p)
+    cfg = read_step_settings(settings)
     for i in idx:
-        observe_one(i, state, road, k, speed, n_valid, p, inv_scales, settings, sensors, obs)
+        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs)
 
 
 @njit(cache=True)

@@ -9,10 +9,14 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["VehicleParams", "PARAM_ORDER", "GRAVITY", "ParamsDistribution", "RANDOMISABLE"]
+from road_env.layout import record, record_reader
+
+__all__ = ["VehicleParams", "PARAM_ORDER", "GRAVITY", "ParamsDistribution", "RANDOMISABLE",
+           "VehicleRecord", "read_vehicle"]
 
 GRAVITY = 9.81
 """Gravitational acceleration (m/s^2), for the static loads."""
@@ -158,10 +162,10 @@ class VehicleParams:
         return np.array([getattr(self, n) for n in PARAM_ORDER], dtype=np.float64)
 
     def as_record(self) -> np.ndarray:
-        """The fields as a one-element structured array (field names as here), the form
-        the compiled code reads (``p[0].k_b1``)."""
-        dtype = np.dtype([(n, np.float64) for n in PARAM_ORDER])
-        return np.array([tuple(getattr(self, n) for n in PARAM_ORDER)], dtype=dtype)
+        """The fields as the record compiled code takes (:func:`road_env.layout.record` of
+        a :data:`VehicleRecord`), read there by name with :func:`read_vehicle`
+        (``read_vehicle(p).k_b1``)."""
+        return record(VehicleRecord(*(getattr(self, n) for n in PARAM_ORDER)))
 
     @classmethod
     def field_docs(cls) -> dict[str, tuple[str, str]]:
@@ -170,6 +174,12 @@ class VehicleParams:
 
 
 PARAM_ORDER: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(VehicleParams))
+
+VehicleRecord = NamedTuple("VehicleRecord", [(n, float) for n in PARAM_ORDER])
+"""The fields of :class:`VehicleParams` as a NamedTuple, the form compiled code reads."""
+
+read_vehicle = record_reader(VehicleRecord)
+"""Compiled: the :data:`VehicleRecord` of ``VehicleParams.as_record()``."""
 
 
 RANDOMISABLE: tuple[str, ...] = ("m_d", "m_b", "J_b", "m_w1", "m_w2", "k_b1", "k_b2", "k_w1",
