@@ -356,8 +356,8 @@ class HalfCarCore:
                 self._run_chunks(warm_kernel, (n,), (zero,), active, (failed,))
                 if self._noise_width:
                     self._noise_pos[idx] += n
-                    for i in idx[self._noise_pos[idx] >= NOISE_BLOCK].tolist():
-                        self._refill_noise(i)
+                    self._threaded_rows(self._refill_noise_rows,
+                                        idx[self._noise_pos[idx] >= NOISE_BLOCK])
                 left -= n
             self._road_steps = 0  # the kernel advanced the members without counting
         for a, saved in zip(outputs, keep, strict=True):
@@ -386,8 +386,11 @@ class HalfCarCore:
         if threaded and np.isnan(action[active]).any():
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
         self._ensure_road(active)
-        codes = self._run_chunks(step_kernel, (), (action,), active)
-        if min(codes) != 0:
+        if threaded:
+            code = min(self._run_chunks(step_kernel, (), (action,), active))
+        else:
+            code = step_kernel(action, active, *self._serial_batch)
+        if code != 0:
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
         if self._post_observe:
             self._measure(self._every if active is self._all_active else np.flatnonzero(active))
@@ -457,9 +460,14 @@ class HalfCarCore:
 
     def _refill_noise(self, i: int) -> None:
         """Member i's next NOISE_BLOCK steps of measurement noise, from its generator."""
-        self._noise_block[i] = self._noise_rngs[i].standard_normal(
-            (NOISE_BLOCK, self._noise_width))
+        self._noise_rngs[i].standard_normal(out=self._noise_block[i])
         self._noise_pos[i] = 0
+
+    def _refill_noise_rows(self, rows: np.ndarray) -> None:
+        """:meth:`_refill_noise` of members ``rows`` (numpy fills without the GIL, so
+        threads share the work; each member draws from its own generator)."""
+        for i in rows.tolist():
+            self._refill_noise(i)
 
     def _measure(self, idx: np.ndarray) -> None:
         """Sensor noise and the estimator's preview, for members idx (after the kernel)."""
@@ -468,8 +476,8 @@ class HalfCarCore:
                                      self._inv_scales, self.sensors, self.obs,
                                      self.config.speed_noise, self._speed_biased,
                                      self.speed_measured):
-                for i in idx[self._noise_pos[idx] >= NOISE_BLOCK].tolist():
-                    self._refill_noise(i)
+                self._threaded_rows(self._refill_noise_rows,
+                                    idx[self._noise_pos[idx] >= NOISE_BLOCK])
         if self.estimator is not None and idx.size:
             if idx is self._every:  # every member: views, no copies
                 est = self.estimator.update(idx, self.sensors, self.actuator_force,

@@ -256,6 +256,14 @@ def zero_phase_sample(raw, sos, lo, margin, s, out):
             v, z[q, 0], z[q, 1] = sos_section(sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4],
                                               sos[q, 5], v, z[q, 0], z[q, 1])
         y[j] = v
+    read_grid(y, 0, n, lo, margin, s, out)
+
+
+@njit(cache=True, nogil=True)
+def read_grid(y, first, n, lo, margin, s, out):
+    """Read the filtered grid ``y[first : first + n]``, whose point ``margin + j`` lies at
+    ``(lo + j) * SPATIAL_STEP``, by linear interpolation at the distances ``s`` (the
+    arithmetic of ``numpy.interp``)."""
     npts = n - 2 * margin
     for k in range(s.size):
         x = s[k]
@@ -267,8 +275,8 @@ def zero_phase_sample(raw, sos, lo, margin, s, out):
             j -= 1
         x0 = (lo + j) * SPATIAL_STEP
         x1 = (lo + j + 1) * SPATIAL_STEP
-        f0 = y[margin + j]
-        f1 = y[margin + j + 1]
+        f0 = y[first + margin + j]
+        f1 = y[first + margin + j + 1]
         if x == x0:
             out[k] = f0
         else:

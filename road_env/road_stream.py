@@ -12,8 +12,9 @@ the same generator, speed and time step, in pieces, for many cars at once:
   grid on either side, so that the filter's end transients stay below round-off in the
   piece, and read at the sample distances. The pieces equal the one-shot profile (tested
   to the bit): the same normals in the same order, the same arithmetic. A compiled kernel
-  does the recursion, the filter, the reading and the rear-wheel delay for a batch of cars;
-  only the normals are drawn car by car (each car has its own generator).
+  does the recursion, the filter (eight cars side by side), the reading and the rear-wheel
+  delay for a batch of cars; only the normals are drawn car by car (each car has its own
+  generator).
 * ``"harmonic"``: the periodic grid of one base period
   (:data:`road_env.road.HARMONIC_BASE_POINTS` points) is kept per car and read
   periodically (a drive longer than one period repeats it).
@@ -31,6 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
+from road_env.comfort import sos_section
 from road_env.road import (
     _MARGIN_POINTS,
     _SOS,
@@ -40,16 +42,41 @@ from road_env.road import (
     _harmonic_grid,
     ar1,
     ou_constants,
+    read_grid,
     rear_delay,
     rear_samples,
-    zero_phase_sample,
 )
 
 __all__ = ["RoadStream", "shift_windows"]
 
 _TAIL = 2 * _MARGIN_POINTS + 8  # raw grid kept between pieces (the next piece's margin)
 _BATCH = 64  # cars whose normals are staged at once
+_LANES = 8  # cars filtered side by side
 _NO_EVENT = np.zeros(0)
+
+
+@njit(cache=True, nogil=True)
+def _filter_lanes(w, sos):
+    """The contact-patch filter forward then backward over each column of ``w`` (m,
+    _LANES), in place, every column from rest at both ends of the array: the columns are
+    independent roads, filtered side by side (the lane loop vectorizes), each by the
+    arithmetic of :func:`road_env.road.zero_phase_sample`."""
+    m = w.shape[0]
+    nsec = sos.shape[0]
+    z = np.zeros((nsec, 2, _LANES))
+    for j in range(m):
+        for q in range(nsec):
+            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
+            for ln in range(_LANES):
+                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
+                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
+    z[:] = 0.0
+    for j in range(m - 1, -1, -1):
+        for q in range(nsec):
+            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
+            for ln in range(_LANES):
+                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
+                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
 
 
 @njit(cache=True, nogil=True)
@@ -59,47 +86,70 @@ def _white_noise_pieces(rows, counts, starts, speed, dt, emitted, tail, tail_len
     """The next ``counts[r]`` samples of the cars ``rows[r]``: front and rear road written
     to ``road[rows[r], dest[r]:, 0 / 1]``. ``normals[r, :n_normals[r]]`` are the car's new
     draws; ``tail`` holds each car's raw grid from its next piece's margin on; ``event``
-    (empty for none) is added to the front road from the drive's first sample on."""
-    for r in range(rows.size):
-        i = rows[r]
-        cnt = counts[r]
-        step = speed[i] * dt
-        s = np.empty(cnt)
-        for k in range(cnt):
-            s[k] = step * float(emitted[i] + k)
-        lo = int(math.floor(s[0] / SPATIAL_STEP))
-        hi = int(math.ceil(s[cnt - 1] / SPATIAL_STEP)) + 2
-        # The raw grid from lo - margin: the kept tail, then the new draws (Eq. 15, AR(1)).
-        raw = np.empty(tail_len[i] + n_normals[r])
-        for j in range(tail_len[i]):
-            raw[j] = tail[i, j]
-        q_last[i] = ar1(q_last[i], ar_a[i], ar_c[i], normals[r, :n_normals[r]],
-                        raw[tail_len[i]:])
-        grid_lo = starts[i]  # grid index of raw[0]
-        a = lo - margin - grid_lo
-        window = raw[a: hi + margin - grid_lo]
-        front = np.empty(cnt)
-        zero_phase_sample(window, sos, lo, margin, s, front)
-        for k in range(cnt):
-            j = emitted[i] + k
-            if j < event.size:
-                front[k] = front[k] + event[j]
-        rear = np.empty(cnt)
-        if emitted[i] == 0:
-            first[i] = front[0]
-        hist_len[i] = rear_samples(front, emitted[i], m_delay[i], frac_delay[i], first[i], hist[i],
-                            hist_len[i], rear)
-        for k in range(cnt):
-            road[i, dest[r] + k, 0] = front[k]
-            road[i, dest[r] + k, 1] = rear[k]
-        emitted[i] += cnt
-        # Keep the raw grid that the next piece filters over (from its lo - margin).
-        nxt = int(math.floor(step * float(emitted[i]) / SPATIAL_STEP)) - margin
-        keep_from = max(0, nxt - grid_lo)
-        tail_len[i] = raw.size - keep_from
-        for j in range(tail_len[i]):
-            tail[i, j] = raw[keep_from + j]
-        starts[i] = grid_lo + keep_from
+    (empty for none) is added to the front road from the drive's first sample on.
+
+    Each car's window of raw grid (its piece plus ``margin`` points either side) is
+    filtered by :func:`_filter_lanes`, ``_LANES`` cars of similar window length at a time,
+    each window ending at the last row of the array with zeros before it (a filter at rest
+    stays at rest on zeros, so each car's result is the one of its window alone)."""
+    n = rows.size
+    lo_of = np.empty(n, dtype=np.int64)
+    length = np.empty(n, dtype=np.int64)
+    for r in range(n):
+        step = speed[rows[r]] * dt
+        lo_of[r] = int(math.floor(step * float(emitted[rows[r]]) / SPATIAL_STEP))
+        hi = int(math.ceil(step * float(emitted[rows[r]] + counts[r] - 1) / SPATIAL_STEP)) + 2
+        length[r] = hi - lo_of[r] + 2 * margin
+    order = np.argsort(length)
+    for g in range(0, n, _LANES):
+        group = order[g:g + _LANES]
+        m = length[group].max()
+        w = np.zeros((m, _LANES))
+        for ln in range(group.size):
+            r = group[ln]
+            i = rows[r]
+            step = speed[i] * dt
+            # The raw grid from the kept tail on, then the new draws (Eq. 15, AR(1)).
+            raw = np.empty(tail_len[i] + n_normals[r])
+            for j in range(tail_len[i]):
+                raw[j] = tail[i, j]
+            q_last[i] = ar1(q_last[i], ar_a[i], ar_c[i], normals[r, :n_normals[r]],
+                            raw[tail_len[i]:])
+            grid_lo = starts[i]  # grid index of raw[0]
+            a = lo_of[r] - margin - grid_lo
+            for j in range(length[r]):
+                w[m - length[r] + j, ln] = raw[a + j]
+            # Keep the raw grid that the next piece filters over (from its lo - margin).
+            nxt = int(math.floor(step * float(emitted[i] + counts[r]) / SPATIAL_STEP)) - margin
+            keep_from = max(0, nxt - grid_lo)
+            tail_len[i] = raw.size - keep_from
+            for j in range(tail_len[i]):
+                tail[i, j] = raw[keep_from + j]
+            starts[i] = grid_lo + keep_from
+        _filter_lanes(w, sos)
+        for ln in range(group.size):
+            r = group[ln]
+            i = rows[r]
+            cnt = counts[r]
+            step = speed[i] * dt
+            s = np.empty(cnt)
+            for k in range(cnt):
+                s[k] = step * float(emitted[i] + k)
+            front = np.empty(cnt)
+            read_grid(w[:, ln], m - length[r], length[r], lo_of[r], margin, s, front)
+            for k in range(cnt):
+                j = emitted[i] + k
+                if j < event.size:
+                    front[k] = front[k] + event[j]
+            rear = np.empty(cnt)
+            if emitted[i] == 0:
+                first[i] = front[0]
+            hist_len[i] = rear_samples(front, emitted[i], m_delay[i], frac_delay[i], first[i],
+                                       hist[i], hist_len[i], rear)
+            for k in range(cnt):
+                road[i, dest[r] + k, 0] = front[k]
+                road[i, dest[r] + k, 1] = rear[k]
+            emitted[i] += cnt
 
 
 class RoadStream:

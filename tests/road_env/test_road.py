@@ -490,3 +490,23 @@ def test_event_bad_arguments(func, size_name, name, value, exc):
 def test_pothole_bad_edge_fraction(value):
     with pytest.raises(ValueError, match="edge_fraction"):
         pothole_profile(0.05, 0.5, 1.0, 10.0, 1.0, 1e-3, edge_fraction=value)
+
+
+def test_road_stream_pieces_equal_the_one_shot_profile_for_cars_of_mixed_speeds():
+    from road_env.road_stream import RoadStream
+
+    dt, wheelbase = 1e-3, 2.7
+    speeds = [8.0, 23.0, 31.0, 12.5, 23.0, 17.0, 30.0, 9.0, 26.0, 14.0, 20.0]
+    stream = RoadStream(len(speeds), dt, wheelbase, "white_noise")
+    for i, v in enumerate(speeds):
+        stream.start(i, np.random.default_rng(100 + i), "C", v)
+    pieces = (1, 2999, 3000, 1234, 1766)
+    road = np.zeros((len(speeds), sum(pieces), 2))
+    pos = 0
+    for cnt in pieces:  # cars of different window lengths are filtered side by side
+        stream.fill(list(range(len(speeds))), [cnt] * len(speeds), road, [pos] * len(speeds))
+        pos += cnt
+    for i, v in enumerate(speeds):
+        front = iso8608_profile("C", v, pos * dt, dt, seed=np.random.default_rng(100 + i))
+        np.testing.assert_array_equal(road[i, :, 0], front)
+        np.testing.assert_array_equal(road[i, :, 1], rear_wheel_profile(front, v, dt, wheelbase))
