@@ -322,11 +322,22 @@ def _residual(aa, ay, yy, theta):
     return r
 
 
+@njit(inline="always")
+def _mirror_upper(a):
+    """Copy the upper triangle of the square matrix ``a`` onto its lower one. The update
+    kernel accumulates only the upper triangle of a symmetric system (the products are
+    commutative, so the lower one would hold the same numbers); a solve mirrors it first."""
+    for j in range(a.shape[0]):
+        for q in range(j):
+            a[j, q] = a[q, j]
+
+
 @njit(cache=True)
 def _refit_body(i, ridge, b_aa, b_ay, gain, body_ok):
     """Solve member i's body-relation system; keep the old gains if it is singular (then
     return False)."""
     g = np.empty((N_BODY, 2))
+    _mirror_upper(b_aa[i])
     if not _solve(b_aa[i], b_ay[i], ridge, g):
         return False
     gain[i] = g
@@ -359,6 +370,7 @@ def _refit_delay(i, ridge, guard, d_za, d_zy, d_aa, d_ay, d_yy, coef, ready):
     iv = np.empty((N_FREE, 1))
     rhs = np.empty((N_FREE, 1))
     rhs[:, 0] = d_ay[i]
+    _mirror_upper(d_aa[i])
     if not _solve(d_aa[i], rhs, ridge, ols):
         return
     theta = ols[:, 0]
@@ -558,9 +570,6 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, settings, bq,
                 b_aa[i, j, q] = lam_b * b_aa[i, j, q] + hreg[j] * hreg[q]
             b_ay[i, j, 0] = lam_b * b_ay[i, j, 0] + hreg[j] * hs1
             b_ay[i, j, 1] = lam_b * b_ay[i, j, 1] + hreg[j] * hs2
-        for j in range(N_BODY):
-            for q in range(j):
-                b_aa[i, j, q] = b_aa[i, q, j]
         # Mount accelerations: the fitted body model (denoised) or the measured ones, before
         # the first body fit and while a force acts that the fit was solved on too few rows
         # of (its force gains are unknown); double-integrated by L/s^2 (the gains and the
@@ -665,6 +674,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, settings, bq,
                 d_zy[i, j] = lam_d * d_zy[i, j] + zrow[j] * y
                 for q in range(N_FREE):
                     d_za[i, j, q] = lam_d * d_za[i, j, q] + zrow[j] * arow[q]
+                for q in range(j, N_FREE):
                     d_aa[i, j, q] = lam_d * d_aa[i, j, q] + arow[j] * arow[q]
             d_yy[i] = lam_d * d_yy[i] + y * y
             dstate[i, _D_ROWS] += 1.0

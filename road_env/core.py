@@ -168,7 +168,7 @@ class HalfCarCore:
             bump_stop=c.bump_stop, w_comfort=c.w_comfort, w_travel=c.w_travel,
             w_tyre_load=c.w_tyre_load, w_actuator=c.w_actuator,
             termination_penalty=c.termination_penalty, preview_steps=c.preview_steps,
-            mode=self.mode))
+            mode=self.mode, speed_noise=c.speed_noise))
         self._serial_batch = self._batch(slice(0, n_envs))
         self._post_observe = (c.sensor_noise > 0.0 or c.speed_noise > 0.0
                               or c.observation == "estimated")
@@ -386,14 +386,19 @@ class HalfCarCore:
         if threaded and np.isnan(action[active]).any():
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
         self._ensure_road(active)
+        measure = self._noise_width > 0
         if threaded:
-            code = min(self._run_chunks(step_kernel, (), (action,), active))
+            codes = self._run_chunks(step_kernel, (measure,), (action,), active)
+            spent = -1 if min(codes) < 0 else sum(codes)
         else:
-            code = step_kernel(action, active, *self._serial_batch)
-        if code != 0:
+            spent = step_kernel(measure, action, active, *self._serial_batch)
+        if spent < 0:
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
-        if self._post_observe:
-            self._measure(self._every if active is self._all_active else np.flatnonzero(active))
+        if spent:
+            self._threaded_rows(self._refill_noise_rows,
+                                np.flatnonzero(self._noise_pos >= NOISE_BLOCK))
+        if self.estimator is not None:
+            self._estimate(self._every if active is self._all_active else np.flatnonzero(active))
         return self.rewards
 
     def _batch(self, sl: slice) -> tuple:
@@ -402,7 +407,8 @@ class HalfCarCore:
                 self.speed_measured[sl], self.n_valid[sl], self._p, self._mdiag, self._cmat,
                 self._kbar, self._nm, self._sos, self._inv_scales, self._cfg,
                 self.terms[sl], self.rewards[sl], self.iters[sl], self.status[sl],
-                self.power[sl], self.sensors[sl], self.obs[sl],
+                self.power[sl], self.sensors[sl], self.obs[sl], self._noise_block[sl],
+                self._noise_pos[sl], self._noise, self._speed_biased[sl],
                 None if self._pc is None else self._pc[sl])
 
     def _run_chunks(self, kernel: Callable, scalars: tuple, head: tuple, active: np.ndarray,
@@ -470,7 +476,8 @@ class HalfCarCore:
             self._refill_noise(i)
 
     def _measure(self, idx: np.ndarray) -> None:
-        """Sensor noise and the estimator's preview, for members idx (after the kernel)."""
+        """Sensor noise and the estimator's preview, for members idx (after they were
+        observed; the step kernel adds the noise of a step itself)."""
         if self._noise_width:
             if add_measurement_noise(idx, self._noise_block, self._noise_pos, self._noise,
                                      self._inv_scales, self.sensors, self.obs,
@@ -478,7 +485,12 @@ class HalfCarCore:
                                      self.speed_measured):
                 self._threaded_rows(self._refill_noise_rows,
                                     idx[self._noise_pos[idx] >= NOISE_BLOCK])
-        if self.estimator is not None and idx.size:
+        if self.estimator is not None:
+            self._estimate(idx)
+
+    def _estimate(self, idx: np.ndarray) -> None:
+        """The estimator's update and preview, for members idx (after their measurement)."""
+        if idx.size:
             if idx is self._every:  # every member: views, no copies
                 est = self.estimator.update(idx, self.sensors, self.actuator_force,
                                             self.speed_measured)

@@ -61,7 +61,7 @@ from road_env.layout import (
     StepSettings,
     read_step_settings,
 )
-from road_env.observation import observe_one
+from road_env.observation import measure_one, observe_one
 from road_env.reward import ACCUMULATED_TERMS, REWARD_TERMS, STATUS_BUMP_STOP, accumulate_lanes
 
 __all__ = ["StepSettings", "STATUS_MESSAGES", "step_kernel", "warm_kernel"]
@@ -251,10 +251,11 @@ def _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
 
 
 @njit(cache=True, nogil=True)
-def step_kernel(action, active, state, zi, road, k, steps, speed, n_valid, p, mdiag, cmat,
-                kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status, power,
-                sensors, obs, pc):
-    """Advance every active member by one control step, then observe.
+def step_kernel(measure, action, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
+                cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
+                power, sensors, obs, noise, noise_pos, noise_rms, speed_biased, pc):
+    """Advance every active member by one control step, then observe (and, with
+    ``measure``, add the measurement noise).
 
     action (N, 2) in [-1, 1] (clipped); state (N, STATE_SIZE) (:mod:`road_env.layout`);
     zi (N, n_sec, 2) Wk filter state; road (N, L, 2) front and rear road at sim_dt; k (N,)
@@ -262,10 +263,14 @@ def step_kernel(action, active, state, zi, road, k, steps, speed, n_valid, p, md
     n_valid (N,) valid preview entries; p the parameter record; nm the Newmark record;
     settings the :class:`StepSettings` record. Writes terms (N, 5) weighted reward terms
     (REWARD_TERMS order), rewards (N,), iters, status, power (N,) the actuators' mean power
-    over the control step (W, see :func:`_actuate_lanes`), sensors and obs. ``pc`` is
-    None (every car is the vehicle of p, mdiag, cmat, kbar) or (N, CAR_CONSTANTS) the
-    per-car constants of :mod:`road_env.layout` (each car its own vehicle). Returns -1,
-    changing nothing, if an active action is NaN.
+    over the control step (W, see :func:`_actuate_lanes`), sensors and obs. With
+    ``measure`` each active member's sensors and measured speed get the noise of the next
+    row of its block (:func:`road_env.observation.measure_one`: noise (N, steps, width),
+    noise_pos (N,), noise_rms (N_SENSORS,), speed_biased (N,)). ``pc`` is None (every car
+    is the vehicle of p, mdiag, cmat, kbar) or (N, CAR_CONSTANTS) the per-car constants of
+    :mod:`road_env.layout` (each car its own vehicle). Returns the number of members whose
+    noise block is spent (they need a new one), or -1, changing nothing, if an active
+    action is NaN.
     """
     n = state.shape[0]
     for i in range(n):
@@ -294,23 +299,28 @@ def step_kernel(action, active, state, zi, road, k, steps, speed, n_valid, p, md
     for b in range(0, m, LANES):
         _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
                     rewards, iters, status, power, kt, ct, md, c, nmt, pc)
+    spent = 0
     for r in range(m):
         i = mem[r]
         steps[i] += 1
         observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs)
-    return 0
+        if measure:
+            spent += measure_one(i, noise, noise_pos, noise_rms, inv_scales, sensors, obs,
+                                 cfg.speed_noise, speed_biased, speed)
+    return spent
 
 
 @njit(cache=True, nogil=True)
 def warm_kernel(n_warm, zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
                 cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                power, sensors, obs, pc, failed):
+                power, sensors, obs, noise, noise_pos, noise_rms, speed_biased, pc, failed):
     """``n_warm`` control steps of the active members with the actions ``zero``, in one
-    call; ``failed`` marks the members that a step ended with a non-zero status."""
+    call, without measurement noise (nothing reads their observations); ``failed`` marks
+    the members that a step ended with a non-zero status."""
     for _ in range(n_warm):
-        step_kernel(zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag, cmat,
-                    kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                    power, sensors, obs, pc)
+        step_kernel(False, zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
+                    cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
+                    power, sensors, obs, noise, noise_pos, noise_rms, speed_biased, pc)
         for i in range(active.shape[0]):
             if active[i] and status[i] != 0:
                 failed[i] = True

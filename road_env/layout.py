@@ -157,6 +157,7 @@ class StepSettings(NamedTuple):
     termination_penalty: float
     preview_steps: int
     mode: int  # observation mode, road_env.observation.MODE_*
+    speed_noise: float  # relative noise of the measured speed per step
 
 
 read_step_settings = record_reader(StepSettings)

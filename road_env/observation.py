@@ -191,32 +191,36 @@ def observe_members(idx, state, road, k, speed, n_valid, p, inv_scales, settings
         observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs)
 
 
+@njit(inline="always")
+def measure_one(i, block, pos, rms, inv_scales, sensors, obs, speed_noise, speed_biased,
+                speed_measured):
+    """Measurement noise of member i from its block of standard normals (``block``
+    (n, steps, width), ``pos`` (n,) the next row): the sensor noise (``rms`` > 0: the first
+    N_SENSORS columns), then the speed noise (``speed_noise`` > 0: the last column,
+    ``speed_measured = speed_biased (1 + speed_noise z)``). Rescales the observation;
+    returns whether the member has used its block up (it needs a new one)."""
+    k = pos[i]
+    if rms.max() > 0.0:
+        for c in range(N_SENSORS):
+            sensors[i, c] += block[i, k, c] * rms[c]
+            obs[i, c] = min(OBS_BOUND, max(-OBS_BOUND, sensors[i, c] * inv_scales[c]))
+    if speed_noise > 0.0:
+        speed_measured[i] = speed_biased[i] * (1.0 + speed_noise * block[i, k, block.shape[2] - 1])
+        obs[i, SPEED_ENTRY] = min(OBS_BOUND, max(-OBS_BOUND,
+                                                 speed_measured[i] * (1.0 / SPEED_SCALE)))
+    pos[i] = k + 1
+    return k + 1 >= block.shape[1]
+
+
 @njit(cache=True)
 def add_measurement_noise(idx, block, pos, rms, inv_scales, sensors, obs, speed_noise,
                           speed_biased, speed_measured):
-    """Measurement noise of members idx from their blocks of standard normals (``block``
-    (n, steps, width), ``pos`` (n,) the next row): per step the sensor noise (``rms`` > 0:
-    the first N_SENSORS columns), then the speed noise (``speed_noise`` > 0: the last column,
-    ``speed_measured = speed_biased (1 + speed_noise z)``). Rescales the observation; returns
-    how many of the members have used their block up (they need a new one)."""
+    """:func:`measure_one` of members idx; returns how many of them have used their block
+    up."""
     spent = 0
-    sensor = rms.shape[0] > 0 and rms.max() > 0.0
-    last = block.shape[2] - 1
-    inv_speed = 1.0 / SPEED_SCALE
     for r in range(idx.shape[0]):
-        i = idx[r]
-        k = pos[i]
-        if sensor:
-            for c in range(N_SENSORS):
-                sensors[i, c] += block[i, k, c] * rms[c]
-                obs[i, c] = min(OBS_BOUND, max(-OBS_BOUND, sensors[i, c] * inv_scales[c]))
-        if speed_noise > 0.0:
-            speed_measured[i] = speed_biased[i] * (1.0 + speed_noise * block[i, k, last])
-            obs[i, SPEED_ENTRY] = min(OBS_BOUND, max(-OBS_BOUND,
-                                                     speed_measured[i] * inv_speed))
-        pos[i] = k + 1
-        if k + 1 >= block.shape[1]:
-            spent += 1
+        spent += measure_one(idx[r], block, pos, rms, inv_scales, sensors, obs, speed_noise,
+                             speed_biased, speed_measured)
     return spent
 
 
