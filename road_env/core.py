@@ -170,6 +170,8 @@ class HalfCarCore:
             termination_penalty=c.termination_penalty, preview_steps=c.preview_steps,
             mode=self.mode, speed_noise=c.speed_noise))
         self._serial_batch = self._batch(slice(0, n_envs))
+        self._threaded = n_envs >= PARALLEL_MIN_ENVS and _THREADS > 1
+        self._measured = self._noise_width > 0  # the step kernel adds measurement noise
         self._post_observe = (c.sensor_noise > 0.0 or c.speed_noise > 0.0
                               or c.observation == "estimated")
         self.road_estimate = np.zeros((n_envs, 2))
@@ -382,16 +384,15 @@ class HalfCarCore:
         the step in ``self.power`` (W; never positive for the semi-active dampers),
         observations in ``self.obs``.
         """
-        threaded = self.n >= PARALLEL_MIN_ENVS and _THREADS > 1
+        threaded = self._threaded
         if threaded and np.isnan(action[active]).any():
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
         self._ensure_road(active)
-        measure = self._noise_width > 0
         if threaded:
-            codes = self._run_chunks(step_kernel, (measure,), (action,), active)
+            codes = self._run_chunks(step_kernel, (self._measured,), (action,), active)
             spent = -1 if min(codes) < 0 else sum(codes)
         else:
-            spent = step_kernel(measure, action, active, *self._serial_batch)
+            spent = step_kernel(self._measured, action, active, *self._serial_batch)
         if spent < 0:
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
         if spent:
@@ -417,7 +418,7 @@ class HalfCarCore:
         range m: one range on this thread for a small batch, one contiguous range per thread
         for a large one (the kernels release the GIL; members share nothing, so the result
         is the serial one, bit for bit). Returns the kernels' results."""
-        if self.n < PARALLEL_MIN_ENVS or _THREADS == 1:
+        if not self._threaded:
             return [kernel(*scalars, *head, active, *self._serial_batch, *tail)]
         if self._chunk_cache is None:
             bounds = np.linspace(0, self.n, _THREADS + 1).round().astype(int)

@@ -295,20 +295,19 @@ class HalfCarEnv(gym.Env[np.ndarray, np.ndarray]):
             raise RuntimeError("call reset() before step(), and after an episode ends")
         self._action[0] = check_action(action, (2,))
         core = self.core
-        reward = float(core.step(self._action, self._active)[0])
-        terms = core.terms[0]
+        reward = core.step(self._action, self._active).item(0)
         info: dict[str, Any] = {
-            "reward_terms": dict(zip(REWARD_TERMS, terms.tolist(), strict=True)),
+            "reward_terms": dict(zip(REWARD_TERMS, core.terms[0].tolist(), strict=True)),
             "road": core.road_now(0),
-            "newton_iterations": int(core.iters[0]),
-            "actuator_power": float(core.power[0]),
+            "newton_iterations": core.iters.item(0),
+            "actuator_power": core.power.item(0),
         }
-        terminated = bool(core.status[0])
+        terminated = core.status.item(0) != 0
         if core.estimator is not None:
             info["road_estimate"] = core.road_estimate[0].copy()
         if terminated:
             info["error"] = core.error_message(0)
-        truncated = bool(core.steps[0] >= core.n_steps)
+        truncated = core.steps.item(0) >= core.n_steps
         self._needs_reset = terminated or truncated
         self._drive_alive = not terminated
         return core.obs[0].copy(), reward, terminated, truncated, info
