@@ -136,6 +136,7 @@ class HalfCarCore:
         self.n_valid = np.zeros(n_envs, dtype=np.int64)
         self.sensors = np.zeros((n_envs, N_SENSORS))
         self.obs = np.zeros((n_envs, self.obs_dim), dtype=np.float32)
+        self._road_now = np.zeros((n_envs, 2))  # true road under the wheels, by the kernels
         self.terms = np.zeros((n_envs, len(REWARD_TERMS)))
         self.rewards = np.zeros(n_envs)
         self.iters = np.zeros(n_envs, dtype=np.int64)
@@ -385,7 +386,7 @@ class HalfCarCore:
         observations in ``self.obs``.
         """
         threaded = self._threaded
-        if threaded and np.isnan(action[active]).any():
+        if threaded and np.isnan(action if active is self._all_active else action[active]).any():
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
         self._ensure_road(active)
         if threaded:
@@ -408,7 +409,8 @@ class HalfCarCore:
                 self.speed_measured[sl], self.n_valid[sl], self._p, self._mdiag, self._cmat,
                 self._kbar, self._nm, self._sos, self._inv_scales, self._cfg,
                 self.terms[sl], self.rewards[sl], self.iters[sl], self.status[sl],
-                self.power[sl], self.sensors[sl], self.obs[sl], self._noise_block[sl],
+                self.power[sl], self.sensors[sl], self.obs[sl], self._road_now[sl],
+                self._noise_block[sl],
                 self._noise_pos[sl], self._noise, self._speed_biased[sl],
                 None if self._pc is None else self._pc[sl])
 
@@ -461,7 +463,7 @@ class HalfCarCore:
     def _observe(self, idx: np.ndarray) -> None:
         observe_members(idx, self.state, self.road, self.k, self.speed_measured, self.n_valid,
                         self._p,
-                        self._inv_scales, self._cfg, self.sensors, self.obs)
+                        self._inv_scales, self._cfg, self.sensors, self.obs, self._road_now)
         if self._post_observe:
             self._measure(idx)
 
@@ -553,5 +555,5 @@ class HalfCarCore:
     def road_now(self, i: int | None = None) -> np.ndarray:
         """True road under both wheels now (m): (2,) for member i, (N, 2) for all."""
         if i is None:
-            return self.road[np.arange(self.n), self.k]
-        return self.road[i, self.k[i]].copy()
+            return self._road_now.copy()
+        return self._road_now[i].copy()

@@ -253,7 +253,7 @@ def _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
 @njit(cache=True, nogil=True)
 def step_kernel(measure, action, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
                 cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                power, sensors, obs, noise, noise_pos, noise_rms, speed_biased, pc):
+                power, sensors, obs, road_now, noise, noise_pos, noise_rms, speed_biased, pc):
     """Advance every active member by one control step, then observe (and, with
     ``measure``, add the measurement noise).
 
@@ -263,7 +263,8 @@ def step_kernel(measure, action, active, state, zi, road, k, steps, speed, n_val
     n_valid (N,) valid preview entries; p the parameter record; nm the Newmark record;
     settings the :class:`StepSettings` record. Writes terms (N, 5) weighted reward terms
     (REWARD_TERMS order), rewards (N,), iters, status, power (N,) the actuators' mean power
-    over the control step (W, see :func:`_actuate_lanes`), sensors and obs. With
+    over the control step (W, see :func:`_actuate_lanes`), sensors, obs and road_now (N, 2)
+    the true road under the wheels. With
     ``measure`` each active member's sensors and measured speed get the noise of the next
     row of its block (:func:`road_env.observation.measure_one`: noise (N, steps, width),
     noise_pos (N,), noise_rms (N_SENSORS,), speed_biased (N,)). ``pc`` is None (every car
@@ -303,7 +304,8 @@ def step_kernel(measure, action, active, state, zi, road, k, steps, speed, n_val
     for r in range(m):
         i = mem[r]
         steps[i] += 1
-        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs)
+        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
+                    road_now)
         if measure:
             spent += measure_one(i, noise, noise_pos, noise_rms, inv_scales, sensors, obs,
                                  cfg.speed_noise, speed_biased, speed)
@@ -313,14 +315,16 @@ def step_kernel(measure, action, active, state, zi, road, k, steps, speed, n_val
 @njit(cache=True, nogil=True)
 def warm_kernel(n_warm, zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
                 cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                power, sensors, obs, noise, noise_pos, noise_rms, speed_biased, pc, failed):
+                power, sensors, obs, road_now, noise, noise_pos, noise_rms, speed_biased, pc,
+                failed):
     """``n_warm`` control steps of the active members with the actions ``zero``, in one
     call, without measurement noise (nothing reads their observations); ``failed`` marks
     the members that a step ended with a non-zero status."""
     for _ in range(n_warm):
         step_kernel(False, zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
                     cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                    power, sensors, obs, noise, noise_pos, noise_rms, speed_biased, pc)
+                    power, sensors, obs, road_now, noise, noise_pos, noise_rms, speed_biased,
+                    pc)
         for i in range(active.shape[0]):
             if active[i] and status[i] != 0:
                 failed[i] = True

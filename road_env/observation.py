@@ -134,11 +134,15 @@ def observation_layout(observation: str, preview_steps: int,
 
 
 @njit(cache=True, nogil=True)
-def observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs):
+def observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
+                road_now):
     """Sensors (physical) and scaled observation of member i from its state and road (the
-    estimated preview is written by :func:`write_estimate`). ``c`` is the vehicle's
+    estimated preview is written by :func:`write_estimate`), and the true road under its
+    wheels now into ``road_now[i]`` (front, rear). ``c`` is the vehicle's
     :class:`road_env.dynamics.ModelConstants`, ``cfg`` the step kernel's
     :class:`road_env.layout.StepSettings`."""
+    road_now[i, 0] = road[i, k[i], 0]
+    road_now[i, 1] = road[i, k[i], 1]
     s = state[i]
     sensor_row(s[STATE_X:STATE_X + N_DOF], s[STATE_V:STATE_V + N_DOF],
                s[STATE_A:STATE_A + N_DOF], c.l_1, c.l_2, sensors[i])
@@ -182,13 +186,14 @@ def observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, 
 
 @njit(cache=True)
 def observe_members(idx, state, road, k, speed, n_valid, p, inv_scales, settings, sensors,
-                    obs):
+                    obs, road_now):
     """:func:`observe_one` for every member of idx (``p`` the vehicle's record
     ``VehicleParams.as_record()``, ``settings`` the ``record`` of the step settings)."""
     c = model_constants(p)
     cfg = read_step_settings(settings)
     for i in idx:
-        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs)
+        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
+                    road_now)
 
 
 @njit(inline="always")

@@ -362,6 +362,7 @@ def _check_parity(kwargs):
             else:
                 o, r, te, tr, info = e.step(actions[t, i])
                 assert vinfo["actuator_power"][i] == info["actuator_power"]
+                np.testing.assert_array_equal(vinfo["road"][i], info["road"])
             np.testing.assert_array_equal(vobs[i], o, err_msg=f"env {i} step {t}")
             assert vr[i] == r and vte[i] == te and vtr[i] == tr
             done[i] = te or tr
