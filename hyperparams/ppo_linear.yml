@@ -5,7 +5,8 @@
 #   python -m rl_zoo3.train --algo ppo --env road_env/HalfCar-v0 --gym-packages road_env \
 #       --conf-file hyperparams/ppo_linear.yml
 # Why (a linear map of the agent's inputs holds LQG; the variants measured on training
-# roads, one seed each, not searched): docs/training.md, "Why PPO stays short of LQG".
+# roads, one seed each; an Optuna search, sweeps/ppo_linear_recipe.yaml, found no better
+# learning rate, gae_lambda, gamma or n_epochs): docs/training.md, "Why PPO stays short of LQG".
 road_env/HalfCar-v0:
   n_envs: 64
   n_timesteps: !!float 2e6
