@@ -892,6 +892,15 @@ class OnlineRoadEstimator:
         self._started = np.zeros(n, dtype=bool)
         self._delay_set = np.zeros(n, dtype=bool)
         self._n_unset = n
+        # The kernel's arguments after the sample's (the arrays are updated in place, never
+        # replaced, so the tuple stays theirs).
+        self._state_args = (
+            self._started, self._cfg, self._bq, self._fit_sos, self._ins_sos, self._ref_sos,
+            self._taps, self._k0, self._dstate, self._cand, self._steps, self._zf, self._zb,
+            self._zi, self._zr, self._ring, self._iring, self._ering, self._pos, self._count,
+            self._b_aa, self._b_ay, self.body_gain, self._body_ok, self._frows, self._d_za,
+            self._d_zy, self._d_aa, self._d_ay, self._d_yy, self.coefficients, self.ready,
+            self.road_estimate)
 
     def _check_indices(self, indices: ArrayLike) -> NDArray[np.int64]:
         return check_indices(indices, self.n_envs)
@@ -937,14 +946,7 @@ class OnlineRoadEstimator:
                      out: np.ndarray) -> tuple:
         """The arguments of :func:`_update_kernel` for the members idx (rows of s, f, v,
         out)."""
-        return (idx, s, f, v, self.min_speed, self._started, self._cfg, self._bq,
-                self._fit_sos, self._ins_sos, self._ref_sos, self._taps, self._k0,
-                self._dstate, self._cand, self._steps, self._zf, self._zb, self._zi,
-                self._zr, self._ring, self._iring,
-                self._ering, self._pos,
-                self._count, self._b_aa, self._b_ay, self.body_gain, self._body_ok, self._frows,
-                self._d_za, self._d_zy, self._d_aa, self._d_ay, self._d_yy,
-                self.coefficients, self.ready, self.road_estimate, out)
+        return (idx, s, f, v, self.min_speed, *self._state_args, out)
 
     def _update_threaded(self, idx: np.ndarray, s: np.ndarray, f: np.ndarray, v: np.ndarray,
                          out: np.ndarray) -> int:
