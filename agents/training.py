@@ -549,6 +549,27 @@ class TrainedAgent:
             with open(stats, "rb") as fh:
                 self.normalisation = pickle.load(fh)
             self.normalisation.training = False
+        self._mean_action = _mean_action_path(self.model.policy)
+
+    def _deterministic(self, obs: np.ndarray) -> np.ndarray:
+        """The deterministic action of SB3's ``predict`` for a Gaussian (or gSDE) actor
+        without squashing: the clipped mean of the action distribution, computed without
+        building the distribution (the same torch operations on the same inputs)."""
+        import torch as th
+        from stable_baselines3.common.policies import BaseModel
+
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        obs_tensor, vectorized = policy.obs_to_tensor(obs)
+        with th.no_grad():
+            features = BaseModel.extract_features(policy, obs_tensor,
+                                                  policy.pi_features_extractor)
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+        space = policy.action_space
+        actions = np.clip(mean.cpu().numpy().reshape((-1, *space.shape)), space.low,
+                          space.high)
+        return actions if vectorized else actions.squeeze(axis=0)
 
     def predict(self, observation: np.ndarray, state: Any = None,
                 episode_start: np.ndarray | None = None,
@@ -571,12 +592,31 @@ class TrainedAgent:
             obs = batch[0] if obs.ndim == 1 else batch
         if self.normalisation is not None:
             obs = self.normalisation.normalize_obs(obs.astype(np.float32))
+        if deterministic and state is None and self._mean_action:
+            return self._deterministic(obs), None
         return self.model.predict(obs, state=state, episode_start=episode_start,
                                   deterministic=deterministic)
 
     def reset(self) -> None:
         """Forget the feature filter's state (the next call starts every member at rest)."""
         self._filter = None
+
+
+def _mean_action_path(policy: Any) -> bool:
+    """Whether ``policy``'s deterministic action is the clipped mean of its actor
+    (:meth:`TrainedAgent._deterministic`): an SB3 actor-critic policy with a Box action
+    space and a Gaussian or gSDE distribution, unsquashed."""
+    from gymnasium import spaces
+    from stable_baselines3.common.distributions import (
+        DiagGaussianDistribution,
+        StateDependentNoiseDistribution,
+    )
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return (isinstance(policy, ActorCriticPolicy) and isinstance(policy.action_space, spaces.Box)
+            and not policy.squash_output
+            and isinstance(policy.action_dist,
+                           (DiagGaussianDistribution, StateDependentNoiseDistribution)))
 
 
 def load_agent(path: str | Path) -> TrainedAgent:

@@ -188,3 +188,30 @@ def test_a_checkout_relative_recipe_trains_from_anywhere_and_names_the_family(
     shipped = Path(train.__file__).resolve().parent / "agents" / "shipped" / "paper"
     assert TrainedAgent(shipped / "ppo-blind-s0").family == "ppo-blind"
     assert TrainedAgent(shipped / "ppo_linear-blind-s0").family == "ppo_linear-blind"
+
+
+@pytest.mark.parametrize("name", ["ppo-blind-s0", "ppo_linear-estimated-s1", "ppo-oracle-s2"])
+def test_an_agents_deterministic_action_is_sb3_predicts(name):
+    """TrainedAgent computes the deterministic action as the clipped actor mean without
+    building the distribution: the same actions as SB3's predict on the same inputs, for
+    one observation and for a batch (the feature filter and normalisation applied alike)."""
+    from agents.features import MountVelocity
+    from agents.training import TrainedAgent
+
+    agent = TrainedAgent(Path(train.__file__).resolve().parent / "agents" / "shipped" / "paper"
+                         / name)
+    assert agent._mean_action
+    rng = np.random.default_rng(0)
+    for shape in ((agent.obs_dim,), (5, agent.obs_dim)):
+        obs = rng.normal(0.0, 2.0, shape).astype(np.float32)
+        agent.reset()
+        ours, _ = agent.predict(obs)
+        batch = obs.reshape(-1, agent.obs_dim)
+        if agent.features:
+            batch = MountVelocity(batch.shape[0], agent.control_dt).advance(batch)
+        inputs = batch[0] if obs.ndim == 1 else batch
+        if agent.normalisation is not None:
+            inputs = agent.normalisation.normalize_obs(inputs.astype(np.float32))
+        theirs, _ = agent.model.predict(inputs, deterministic=True)
+        assert ours.shape == theirs.shape
+        np.testing.assert_array_equal(ours, theirs)
