@@ -297,7 +297,7 @@ class HalfCarCore:
 
     def _threaded_rows(self, fn: Callable[[np.ndarray], None], rows: np.ndarray) -> None:
         """``fn(part)`` for parts of the members ``rows``, on the pool's threads for many
-        (the road kernels release the GIL; members share nothing)."""
+        (the road kernels and numpy's fills release the GIL; members share nothing)."""
         if rows.size < 2 * _THREADS or _THREADS == 1:
             if rows.size:
                 fn(rows)
