@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["task_means", "normalised_scores", "interval_table", "improvement_table",
-           "recovered_fraction", "plot_profiles", "REPS"]
+           "probability_of_improvement", "recovered_fraction", "plot_profiles", "REPS"]
 
 REPS = 2000
 """Bootstrap replications of every interval."""
@@ -102,19 +102,32 @@ def interval_table(scores: Mapping[str, np.ndarray], seed: int = 0, reps: int = 
     return rows
 
 
+def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
+    """``rliable.metrics.probability_of_improvement`` by counting: per task, the fraction of
+    run pairs in which X beats Y, ties counting half (the Mann-Whitney U over n_x n_y, which
+    rliable gets from one scipy call per task), averaged over tasks. The same numbers
+    (tested); rliable's per-task scipy calls made the bootstrap of a few pairs take minutes.
+
+    ``scores_x`` (runs_x, tasks), ``scores_y`` (runs_y, tasks)."""
+    x = np.asarray(scores_x)[:, None, :]
+    y = np.asarray(scores_y)[None, :, :]
+    pairs = x.shape[0] * y.shape[1]
+    per_task = ((x > y).sum(axis=(0, 1)) + 0.5 * (x == y).sum(axis=(0, 1))) / pairs
+    return float(np.mean(per_task))
+
+
 def improvement_table(scores: Mapping[str, np.ndarray], pairs: Sequence[tuple[str, str]],
                       seed: int = 0, reps: int = REPS) -> list[dict[str, Any]]:
     """Probability that family X beats family Y on a task (ties count half), with its
     stratified-bootstrap 95 % interval, for each ``(X, Y)`` of ``pairs`` present."""
     from rliable import library as rly
-    from rliable import metrics
 
     present = {f"{x},{y}": (scores[x], scores[y]) for x, y in pairs
                if x in scores and y in scores}
     if not present:
         return []
     with _quiet_arch():
-        point, ci = rly.get_interval_estimates(present, metrics.probability_of_improvement,
+        point, ci = rly.get_interval_estimates(present, probability_of_improvement,
                                                reps=reps, random_state=_state(seed))
     return [{"x": k.split(",")[0], "y": k.split(",")[1],
              "probability": float(np.ravel(point[k])[0]),

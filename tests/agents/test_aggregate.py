@@ -52,3 +52,20 @@ def test_recovered_fraction_is_zero_for_blind_and_one_for_oracle():
     assert rec["fraction"] == pytest.approx(1.0) and rec["oracle_gain"] == pytest.approx(1.0)
     half = recovered_fraction(blind, blind + 0.5, oracle, reps=300)
     assert half["fraction"] == pytest.approx(0.5) and half["lo"] < 0.5 < half["hi"]
+
+
+def test_probability_of_improvement_is_rliables():
+    from rliable import metrics
+
+    from agents.aggregate import probability_of_improvement
+
+    rng = np.random.default_rng(3)
+    for runs_x, runs_y, tasks in ((5, 5, 27), (3, 7, 4), (1, 4, 9)):
+        x = rng.integers(0, 4, (runs_x, tasks)).astype(float)  # many ties
+        y = rng.integers(0, 4, (runs_y, tasks)).astype(float)
+        x[:, 0] = y[:, 0] = 1.0  # a task where every pair ties
+        assert probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
+        x, y = rng.normal(size=(runs_x, tasks)), rng.normal(size=(runs_y, tasks))
+        assert probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
+    same = rng.normal(size=(5, 6))
+    assert probability_of_improvement(same, same) == 0.5
