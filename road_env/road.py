@@ -233,30 +233,43 @@ def _white_noise_grid(gd: float, n_grid: int, rng: np.random.Generator) -> np.nd
     return q
 
 
+FILTER_LANES = 8
+"""Roads the zero-phase filter runs side by side (:func:`zero_phase_lanes`)."""
+
+
+@njit(cache=True, nogil=True)
+def zero_phase_lanes(w, sos):
+    """The contact-patch filter forward then backward over each column of ``w`` (m,
+    FILTER_LANES), in place, every column from rest at both ends of the array: the columns
+    are independent roads, filtered side by side (the lane loop vectorizes)."""
+    m = w.shape[0]
+    nsec = sos.shape[0]
+    z = np.zeros((nsec, 2, FILTER_LANES))
+    for j in range(m):
+        for q in range(nsec):
+            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
+            for ln in range(FILTER_LANES):
+                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
+                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
+    z[:] = 0.0
+    for j in range(m - 1, -1, -1):
+        for q in range(nsec):
+            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
+            for ln in range(FILTER_LANES):
+                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
+                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
+
+
 @njit(cache=True, nogil=True)
 def zero_phase_sample(raw, sos, lo, margin, s, out):
     """The contact-patch filter forward and backward over ``raw`` (zero initial state; the
-    ``margin`` points at either end absorb the transients), then the filtered grid, whose
-    point ``margin + j`` lies at ``(lo + j) * SPATIAL_STEP``, read by linear interpolation at
-    the distances ``s`` (the arithmetic of ``numpy.interp``)."""
-    n = raw.size
-    y = np.empty(n)
-    nsec = sos.shape[0]
-    z = np.zeros((nsec, 2))
-    for j in range(n):
-        v = raw[j]
-        for q in range(nsec):
-            v, z[q, 0], z[q, 1] = sos_section(sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4],
-                                              sos[q, 5], v, z[q, 0], z[q, 1])
-        y[j] = v
-    z[:] = 0.0
-    for j in range(n - 1, -1, -1):
-        v = y[j]
-        for q in range(nsec):
-            v, z[q, 0], z[q, 1] = sos_section(sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4],
-                                              sos[q, 5], v, z[q, 0], z[q, 1])
-        y[j] = v
-    read_grid(y, 0, n, lo, margin, s, out)
+    ``margin`` points at either end absorb the transients; :func:`zero_phase_lanes`), then
+    the filtered grid, whose point ``margin + j`` lies at ``(lo + j) * SPATIAL_STEP``, read
+    by linear interpolation at the distances ``s`` (:func:`read_grid`)."""
+    w = np.zeros((raw.size, FILTER_LANES))
+    w[:, 0] = raw
+    zero_phase_lanes(w, sos)
+    read_grid(w[:, 0], 0, raw.size, lo, margin, s, out)
 
 
 @njit(cache=True, nogil=True)

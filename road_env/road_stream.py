@@ -32,10 +32,10 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
-from road_env.comfort import sos_section
 from road_env.road import (
     _MARGIN_POINTS,
     _SOS,
+    FILTER_LANES,
     HARMONIC_BASE_POINTS,
     ROAD_CLASSES,
     SPATIAL_STEP,
@@ -45,38 +45,14 @@ from road_env.road import (
     read_grid,
     rear_delay,
     rear_samples,
+    zero_phase_lanes,
 )
 
 __all__ = ["RoadStream", "shift_windows"]
 
 _TAIL = 2 * _MARGIN_POINTS + 8  # raw grid kept between pieces (the next piece's margin)
 _BATCH = 64  # cars whose normals are staged at once
-_LANES = 8  # cars filtered side by side
 _NO_EVENT = np.zeros(0)
-
-
-@njit(cache=True, nogil=True)
-def _filter_lanes(w, sos):
-    """The contact-patch filter forward then backward over each column of ``w`` (m,
-    _LANES), in place, every column from rest at both ends of the array: the columns are
-    independent roads, filtered side by side (the lane loop vectorizes), each by the
-    arithmetic of :func:`road_env.road.zero_phase_sample`."""
-    m = w.shape[0]
-    nsec = sos.shape[0]
-    z = np.zeros((nsec, 2, _LANES))
-    for j in range(m):
-        for q in range(nsec):
-            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
-            for ln in range(_LANES):
-                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
-                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
-    z[:] = 0.0
-    for j in range(m - 1, -1, -1):
-        for q in range(nsec):
-            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
-            for ln in range(_LANES):
-                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
-                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
 
 
 @njit(cache=True, nogil=True)
@@ -89,9 +65,10 @@ def _white_noise_pieces(rows, counts, starts, speed, dt, emitted, tail, tail_len
     (empty for none) is added to the front road from the drive's first sample on.
 
     Each car's window of raw grid (its piece plus ``margin`` points either side) is
-    filtered by :func:`_filter_lanes`, ``_LANES`` cars of similar window length at a time,
-    each window ending at the last row of the array with zeros before it (a filter at rest
-    stays at rest on zeros, so each car's result is the one of its window alone)."""
+    filtered by :func:`road_env.road.zero_phase_lanes`, ``FILTER_LANES`` cars of similar
+    window length at a time, each window ending at the last row of the array with zeros
+    before it (a filter at rest stays at rest on zeros, so each car's result is the one of
+    its window alone)."""
     n = rows.size
     lo_of = np.empty(n, dtype=np.int64)
     length = np.empty(n, dtype=np.int64)
@@ -101,10 +78,10 @@ def _white_noise_pieces(rows, counts, starts, speed, dt, emitted, tail, tail_len
         hi = int(math.ceil(step * float(emitted[rows[r]] + counts[r] - 1) / SPATIAL_STEP)) + 2
         length[r] = hi - lo_of[r] + 2 * margin
     order = np.argsort(length)
-    for g in range(0, n, _LANES):
-        group = order[g:g + _LANES]
+    for g in range(0, n, FILTER_LANES):
+        group = order[g:g + FILTER_LANES]
         m = length[group].max()
-        w = np.zeros((m, _LANES))
+        w = np.zeros((m, FILTER_LANES))
         for ln in range(group.size):
             r = group[ln]
             i = rows[r]
@@ -126,7 +103,7 @@ def _white_noise_pieces(rows, counts, starts, speed, dt, emitted, tail, tail_len
             for j in range(tail_len[i]):
                 tail[i, j] = raw[keep_from + j]
             starts[i] = grid_lo + keep_from
-        _filter_lanes(w, sos)
+        zero_phase_lanes(w, sos)
         for ln in range(group.size):
             r = group[ln]
             i = rows[r]
