@@ -133,7 +133,8 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.experimental import structref
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import bilinear, butter
 
@@ -323,6 +324,16 @@ def _residual(aa, ay, yy, theta):
 
 
 @njit(inline="always")
+def _wrap(q, length):
+    """Ring row q, given within one ring length of [0, length)."""
+    if q < 0:
+        return q + length
+    if q >= length:
+        return q - length
+    return q
+
+
+@njit(inline="always")
 def _mirror_upper(a):
     """Copy the upper triangle of the square matrix ``a`` onto its lower one. The update
     kernel accumulates only the upper triangle of a symmetric system (the products are
@@ -454,7 +465,8 @@ def preview_from_history(hist, p, avail, lag, row):
     """Rear road at t + m dt, m = 0..P, into ``row[2:]``: the front estimate ``lag - m``
     samples ago from the ring ``hist`` (newest at ``p``, ``avail`` older samples), by
     4-point Lagrange interpolation (linear near the ends of the history); entries at or
-    beyond the delay repeat ``row[0]``, the front estimate now."""
+    beyond the delay repeat ``row[0]``, the front estimate now. ``0 <= p < len(hist)`` and
+    ``avail < len(hist)``."""
     length = hist.shape[0]
     for m in range(row.shape[0] - 2):
         back = lag - m
@@ -465,16 +477,16 @@ def preview_from_history(hist, p, avail, lag, row):
             back = float(avail)
         b0 = int(math.floor(back))
         mu = back - b0
-        e0 = hist[(p - b0) % length]
+        e0 = hist[_wrap(p - b0, length)]
         if b0 + 1 > avail:
             row[2 + m] = e0
             continue
-        e1 = hist[(p - b0 - 1) % length]
+        e1 = hist[_wrap(p - b0 - 1, length)]
         if b0 < 1 or b0 + 2 > avail:
             row[2 + m] = (1.0 - mu) * e0 + mu * e1
             continue
-        em = hist[(p - b0 + 1) % length]
-        e2 = hist[(p - b0 - 2) % length]
+        em = hist[_wrap(p - b0 + 1, length)]
+        e2 = hist[_wrap(p - b0 - 2, length)]
         row[2 + m] = (-mu * (mu - 1.0) * (mu - 2.0) / 6.0 * em
                       + (mu + 1.0) * (mu - 1.0) * (mu - 2.0) / 2.0 * e0
                       - (mu + 1.0) * mu * (mu - 2.0) / 2.0 * e1
@@ -506,15 +518,43 @@ _THREADS = max(1, min(8, os.cpu_count() or 1))
 _POOL: list[ThreadPoolExecutor] = []  # one pool per process, made on first use
 
 
+# The update kernel's constants and per-member state, passed as one numba structure: numba
+# unboxes one argument for it instead of one per array (about 70 ns each). Its fields are
+# the estimator's own arrays (shared, not copied), in this order.
+_STATE_FIELDS = (
+    "started", "settings", "bq", "fit_sos", "ins_sos", "ref_sos", "taps", "k0", "dstate",
+    "cand", "steps", "zf", "zb", "zi", "zr", "ring", "iring", "ering", "pos", "count", "b_aa",
+    "b_ay", "gain", "body_ok", "frows", "d_za", "d_zy", "d_aa", "d_ay", "d_yy", "coef",
+    "ready", "road_est")
+
+
+@structref.register
+class _KernelStateType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class _KernelState(structref.StructRefProxy):
+    """The arrays of :data:`_STATE_FIELDS`, as one argument of :func:`_update_kernel`."""
+
+
+structref.define_proxy(_KernelState, _KernelStateType, list(_STATE_FIELDS))
+
+
+@njit(cache=True)
+def _kernel_state(arrays):
+    """A :class:`_KernelState` of the arrays (a tuple in the order of :data:`_STATE_FIELDS`);
+    compiled and cached here, as the proxy's own constructor is compiled anew per process."""
+    return _KernelState(*arrays)
+
+
 @njit(cache=True, nogil=True)
-def _update_kernel(idx, sensors, force, speed, min_speed, started, settings, bq, fit_sos, ins_sos,
-                   ref_sos, taps, k0, dstate, cand, steps, zf, zb, zi, zr, ring, iring, ering,
-                   pos, count, b_aa, b_ay, gain, body_ok, frows, d_za, d_zy, d_aa, d_ay, d_yy,
-                   coef, ready, road_est, out):
+def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
     """One sample per member: filters, fit rows, periodic refit, estimates and preview.
 
-    Returns 0, or the error code of :func:`estimators._checks.check_batch` (then nothing
-    is changed).
+    ``st`` is the estimator's :class:`_KernelState`; its arrays are read into locals of the
+    same names first. Returns 0, or the error code of
+    :func:`estimators._checks.check_batch` (then nothing is changed).
 
     zf (N, 27, 2): single-biquad states: 0..12 high-pass of [body regressors (11), mount
     accelerations (2)], 13..14 L/s^2 of the mount accelerations, 15..16 L/s of the forces,
@@ -526,6 +566,14 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, settings, bq,
     columns); frows (N, 2) the rows with a non-zero force, forgotten as the body fit's rows
     (column 0), and their count at the body fit's last solve (column 1).
     """
+    (started, settings, bq, fit_sos, ins_sos, ref_sos, taps, k0, dstate, cand, steps,
+     zf, zb, zi, zr, ring, iring, ering, pos, count, b_aa, b_ay, gain, body_ok, frows,
+     d_za, d_zy, d_aa, d_ay, d_yy, coef, ready, road_est) = (
+        st.started, st.settings, st.bq, st.fit_sos, st.ins_sos, st.ref_sos, st.taps,
+        st.k0, st.dstate, st.cand, st.steps, st.zf, st.zb, st.zi, st.zr, st.ring,
+        st.iring, st.ering, st.pos, st.count, st.b_aa, st.b_ay, st.gain, st.body_ok,
+        st.frows, st.d_za, st.d_zy, st.d_aa, st.d_ay, st.d_yy, st.coef, st.ready,
+        st.road_est)
     code = check_batch(idx, sensors, force, speed, min_speed, steps.shape[0], started)
     if code != 0:
         return code
@@ -543,6 +591,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, settings, bq,
     x = np.empty((2, N_CORNER))
     arow = np.empty(N_FREE)
     zrow = np.empty(N_FREE)
+    fv = np.empty(N_CORNER)
     for r in range(idx.shape[0]):
         i = idx[r]
         s = sensors[r]
@@ -638,37 +687,39 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, settings, bq,
                 pk[_N_PACK - 1] = lam_x * pk[_N_PACK - 1] + y * y
             dstate[i, _D_CAND_ROWS] += 1.0
         # Delay-relation row at time t - lead (rear) vs t - lead - tau (front); unknowns
-        # [rear a_w, dl, rate, u, front a_w, dl, rate, u].
+        # [rear a_w, dl, rate, u, front a_w, dl, rate, u]. The front corner is read
+        # through the fractional-delay taps, tap o at ring row ``front - o``.
         if k > cfg.delay_start:
-            y = 0.0
-            for c in range(2):
-                base = (N_CORNER - 1) * (1 - c)
-                sign = 1.0 if c == 1 else -1.0
+            rear = (p - lead) % length
+            front = (p - k0[i] + half - 1) % length
+            fv[:] = 0.0
+            q = front
+            for o in range(2 * half):
+                t = taps[i, o]
                 for j in range(N_CORNER):
-                    if c == 1:
-                        v = ring[i, (p - lead) % length, 1, j]
-                    else:
-                        v = 0.0
-                        for o in range(2 * half):
-                            v += taps[i, o] * ring[i, (p - k0[i] - o + half - 1) % length, 0, j]
-                    if j == 0:
-                        y -= sign * v
-                    else:
-                        arow[base + j - 1] = sign * v
-                        zrow[base + j - 1] = sign * v
-                # Instrument of the wheel-acceleration column: 5-point second difference of
-                # the instrument-band wheel displacement around the same instant.
-                w = 0.0
-                for st in range(5):
-                    if c == 1:
-                        v = iring[i, (p - lead + 2 - st) % length, 1]
-                    else:
-                        v = 0.0
-                        for o in range(2 * half):
-                            v += taps[i, o] * iring[
-                                i, (p - k0[i] - o + half + 1 - st) % length, 0]
-                    w += _STENCIL[st] * v
-                zrow[base] = sign * w / (12.0 * dt * dt)
+                    fv[j] += t * ring[i, q, 0, j]
+                q = q - 1 if q > 0 else length - 1
+            y = fv[0] - ring[i, rear, 1, 0]
+            for j in range(1, N_CORNER):
+                v = ring[i, rear, 1, j]
+                arow[j - 1] = v
+                zrow[j - 1] = v
+                arow[N_CORNER - 1 + j - 1] = -fv[j]
+                zrow[N_CORNER - 1 + j - 1] = -fv[j]
+            # Instrument of the wheel-acceleration columns: 5-point second difference of
+            # the instrument-band wheel displacement around the same instants.
+            w_rear = 0.0
+            w_front = 0.0
+            for st in range(5):
+                w_rear += _STENCIL[st] * iring[i, _wrap(rear + 2 - st, length), 1]
+                v = 0.0
+                q = _wrap(front + 2 - st, length)
+                for o in range(2 * half):
+                    v += taps[i, o] * iring[i, q, 0]
+                    q = q - 1 if q > 0 else length - 1
+                w_front += _STENCIL[st] * v
+            zrow[0] = w_rear / (12.0 * dt * dt)
+            zrow[N_CORNER - 1] = -w_front / (12.0 * dt * dt)
             for j in range(N_FREE):
                 d_ay[i, j] = lam_d * d_ay[i, j] + arow[j] * y
                 d_zy[i, j] = lam_d * d_zy[i, j] + zrow[j] * y
@@ -892,15 +943,28 @@ class OnlineRoadEstimator:
         self._started = np.zeros(n, dtype=bool)
         self._delay_set = np.zeros(n, dtype=bool)
         self._n_unset = n
-        # The kernel's arguments after the sample's (the arrays are updated in place, never
-        # replaced, so the tuple stays theirs).
-        self._state_args = (
+        self._state = self._make_state()
+
+    def _make_state(self) -> _KernelState:
+        """The kernel's :class:`_KernelState` of this estimator's arrays (updated in place,
+        never replaced, so the structure stays theirs)."""
+        return _kernel_state((
             self._started, self._cfg, self._bq, self._fit_sos, self._ins_sos, self._ref_sos,
             self._taps, self._k0, self._dstate, self._cand, self._steps, self._zf, self._zb,
             self._zi, self._zr, self._ring, self._iring, self._ering, self._pos, self._count,
             self._b_aa, self._b_ay, self.body_gain, self._body_ok, self._frows, self._d_za,
             self._d_zy, self._d_aa, self._d_ay, self._d_yy, self.coefficients, self.ready,
-            self.road_estimate)
+            self.road_estimate))
+
+    def __getstate__(self) -> dict:
+        # The kernel's structure refers to these arrays; a copy gets one of its own.
+        state = self.__dict__.copy()
+        del state["_state"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._state = self._make_state()
 
     def _check_indices(self, indices: ArrayLike) -> NDArray[np.int64]:
         return check_indices(indices, self.n_envs)
@@ -946,7 +1010,7 @@ class OnlineRoadEstimator:
                      out: np.ndarray) -> tuple:
         """The arguments of :func:`_update_kernel` for the members idx (rows of s, f, v,
         out)."""
-        return (idx, s, f, v, self.min_speed, *self._state_args, out)
+        return (idx, s, f, v, self.min_speed, self._state, out)
 
     def _update_threaded(self, idx: np.ndarray, s: np.ndarray, f: np.ndarray, v: np.ndarray,
                          out: np.ndarray) -> int:
