@@ -36,7 +36,14 @@ from road_env.dynamics import (
     static_equilibrium,
 )
 from road_env.estimator import check_estimator, resolve_estimator
-from road_env.kernels import STATUS_MESSAGES, StepSettings, step_kernel, warm_kernel
+from road_env.kernels import (
+    STATUS_MESSAGES,
+    StepBatch,
+    StepSettings,
+    step_batch,
+    step_kernel,
+    warm_kernel,
+)
 from road_env.layout import (
     CAR_CONSTANTS,
     K_INV_STATIC,
@@ -393,7 +400,7 @@ class HalfCarCore:
             codes = self._run_chunks(step_kernel, (self._measured,), (action,), active)
             spent = -1 if min(codes) < 0 else sum(codes)
         else:
-            spent = step_kernel(self._measured, action, active, *self._serial_batch)
+            spent = step_kernel(self._measured, action, active, self._serial_batch)
         if spent < 0:
             raise ValueError(f"action must not contain NaN, got {action.tolist()}")
         if spent:
@@ -403,35 +410,36 @@ class HalfCarCore:
             self._estimate(self._every if active is self._all_active else np.flatnonzero(active))
         return self.rewards
 
-    def _batch(self, sl: slice) -> tuple:
-        """The kernels' per-member arrays of members ``sl``, and the shared constants."""
-        return (self.state[sl], self.zi[sl], self.road[sl], self.k[sl], self.steps[sl],
+    def _batch(self, sl: slice) -> StepBatch:
+        """The kernels' :class:`~road_env.kernels.StepBatch` of members ``sl``: views of
+        their rows, and the shared constants."""
+        return step_batch((self.state[sl], self.zi[sl], self.road[sl], self.k[sl], self.steps[sl],
                 self.speed_measured[sl], self.n_valid[sl], self._p, self._mdiag, self._cmat,
                 self._kbar, self._nm, self._sos, self._inv_scales, self._cfg,
                 self.terms[sl], self.rewards[sl], self.iters[sl], self.status[sl],
                 self.power[sl], self.sensors[sl], self.obs[sl], self._road_now[sl],
                 self._noise_block[sl],
                 self._noise_pos[sl], self._noise, self._speed_biased[sl],
-                None if self._pc is None else self._pc[sl])
+                None if self._pc is None else self._pc[sl]))
 
     def _run_chunks(self, kernel: Callable, scalars: tuple, head: tuple, active: np.ndarray,
                     tail: tuple = ()) -> list:
-        """``kernel(*scalars, *head[m], active[m], *batch[m], *tail[m])`` for every member
+        """``kernel(*scalars, *head[m], active[m], batch[m], *tail[m])`` for every member
         range m: one range on this thread for a small batch, one contiguous range per thread
         for a large one (the kernels release the GIL; members share nothing, so the result
         is the serial one, bit for bit). Returns the kernels' results."""
         if not self._threaded:
-            return [kernel(*scalars, *head, active, *self._serial_batch, *tail)]
+            return [kernel(*scalars, *head, active, self._serial_batch, *tail)]
         if self._chunk_cache is None:
             bounds = np.linspace(0, self.n, _THREADS + 1).round().astype(int)
             self._chunk_cache = [(slice(int(lo), int(hi)), self._batch(slice(int(lo), int(hi))))
                                  for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
         chunks = self._chunk_cache
         jobs = [self._pool().submit(kernel, *scalars, *(h[sl] for h in head), active[sl],
-                                    *batch, *(t[sl] for t in tail))
+                                    batch, *(t[sl] for t in tail))
                 for sl, batch in chunks[1:]]
         sl, batch = chunks[0]
-        first = kernel(*scalars, *(h[sl] for h in head), active[sl], *batch,
+        first = kernel(*scalars, *(h[sl] for h in head), active[sl], batch,
                        *(t[sl] for t in tail))
         return [first] + [job.result() for job in jobs]
 

@@ -17,7 +17,8 @@ one, bit for bit.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.experimental import structref
 
 from road_env.comfort import sos_section
 from road_env.dynamics import (
@@ -64,7 +65,8 @@ from road_env.layout import (
 from road_env.observation import measure_one, observe_one
 from road_env.reward import ACCUMULATED_TERMS, REWARD_TERMS, STATUS_BUMP_STOP, accumulate_lanes
 
-__all__ = ["StepSettings", "STATUS_MESSAGES", "step_kernel", "warm_kernel"]
+__all__ = ["BATCH_FIELDS", "StepBatch", "StepSettings", "STATUS_MESSAGES", "step_batch",
+           "step_kernel", "warm_kernel"]
 
 STATUS_MESSAGES = {
     STATUS_NEWTON_FAILED: "Newton-Raphson did not converge within the iteration cap",
@@ -250,29 +252,65 @@ def _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
         rewards[i] = total
 
 
+BATCH_FIELDS = (
+    "state", "zi", "road", "k", "steps", "speed", "n_valid", "p", "mdiag", "cmat", "kbar",
+    "nm", "sos", "inv_scales", "settings", "terms", "rewards", "iters", "status", "power",
+    "sensors", "obs", "road_now", "noise", "noise_pos", "noise_rms", "speed_biased", "pc")
+"""The fields of a :class:`StepBatch`, in the order of :func:`step_batch`'s tuple."""
+
+
+@structref.register
+class StepBatchType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class StepBatch(structref.StructRefProxy):
+    """The arrays and records a kernel steps (members' rows and the shared constants, named
+    by :data:`BATCH_FIELDS`), as one argument: numba unboxes one object for it instead of
+    one per array (about 70 ns each). The arrays are shared, not copied."""
+
+
+structref.define_proxy(StepBatch, StepBatchType, list(BATCH_FIELDS))
+
+
+@njit(cache=True)
+def step_batch(arrays):
+    """A :class:`StepBatch` of ``arrays`` (a tuple in the order of :data:`BATCH_FIELDS`);
+    compiled and cached here, as the proxy's own constructor is compiled anew per process."""
+    return StepBatch(*arrays)
+
+
 @njit(cache=True, nogil=True)
-def step_kernel(measure, action, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
-                cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                power, sensors, obs, road_now, noise, noise_pos, noise_rms, speed_biased, pc):
+def step_kernel(measure, action, active, batch):
     """Advance every active member by one control step, then observe (and, with
     ``measure``, add the measurement noise).
 
-    action (N, 2) in [-1, 1] (clipped); state (N, STATE_SIZE) (:mod:`road_env.layout`);
-    zi (N, n_sec, 2) Wk filter state; road (N, L, 2) front and rear road at sim_dt; k (N,)
-    road sample of the current state; speed (N,) the measured speed the observation shows;
-    n_valid (N,) valid preview entries; p the parameter record; nm the Newmark record;
-    settings the :class:`StepSettings` record. Writes terms (N, 5) weighted reward terms
-    (REWARD_TERMS order), rewards (N,), iters, status, power (N,) the actuators' mean power
-    over the control step (W, see :func:`_actuate_lanes`), sensors, obs and road_now (N, 2)
-    the true road under the wheels. With
-    ``measure`` each active member's sensors and measured speed get the noise of the next
-    row of its block (:func:`road_env.observation.measure_one`: noise (N, steps, width),
-    noise_pos (N,), noise_rms (N_SENSORS,), speed_biased (N,)). ``pc`` is None (every car
-    is the vehicle of p, mdiag, cmat, kbar) or (N, CAR_CONSTANTS) the per-car constants of
-    :mod:`road_env.layout` (each car its own vehicle). Returns the number of members whose
-    noise block is spent (they need a new one), or -1, changing nothing, if an active
-    action is NaN.
+    action (N, 2) in [-1, 1] (clipped); active (N,) bool; ``batch`` the
+    :class:`StepBatch` of the N members, whose fields are read into locals of the same
+    names: state (N, STATE_SIZE) (:mod:`road_env.layout`); zi (N, n_sec, 2) Wk filter
+    state; road (N, L, 2) front and rear road at sim_dt; k (N,) road sample of the current
+    state; speed (N,) the measured speed the observation shows; n_valid (N,) valid preview
+    entries; p the parameter record; nm the Newmark record; settings the
+    :class:`StepSettings` record. Writes terms (N, 5) weighted reward terms (REWARD_TERMS
+    order), rewards (N,), iters, status, power (N,) the actuators' mean power over the
+    control step (W, see :func:`_actuate_lanes`), sensors, obs and road_now (N, 2) the true
+    road under the wheels. With ``measure`` each active member's sensors and measured speed
+    get the noise of the next row of its block (:func:`road_env.observation.measure_one`:
+    noise (N, steps, width), noise_pos (N,), noise_rms (N_SENSORS,), speed_biased (N,)).
+    ``pc`` is None (every car is the vehicle of p, mdiag, cmat, kbar) or (N, CAR_CONSTANTS)
+    the per-car constants of :mod:`road_env.layout` (each car its own vehicle). Returns the
+    number of members whose noise block is spent (they need a new one), or -1, changing
+    nothing, if an active action is NaN.
     """
+    (state, zi, road, k, steps, speed, n_valid, p, mdiag, cmat, kbar, nm, sos, inv_scales,
+     settings, terms, rewards, iters, status, power, sensors, obs, road_now, noise, noise_pos,
+     noise_rms, speed_biased, pc) = (
+        batch.state, batch.zi, batch.road, batch.k, batch.steps, batch.speed, batch.n_valid,
+        batch.p, batch.mdiag, batch.cmat, batch.kbar, batch.nm, batch.sos, batch.inv_scales,
+        batch.settings, batch.terms, batch.rewards, batch.iters, batch.status, batch.power,
+        batch.sensors, batch.obs, batch.road_now, batch.noise, batch.noise_pos,
+        batch.noise_rms, batch.speed_biased, batch.pc)
     n = state.shape[0]
     for i in range(n):
         if active[i] and (np.isnan(action[i, 0]) or np.isnan(action[i, 1])):
@@ -313,18 +351,13 @@ def step_kernel(measure, action, active, state, zi, road, k, steps, speed, n_val
 
 
 @njit(cache=True, nogil=True)
-def warm_kernel(n_warm, zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
-                cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                power, sensors, obs, road_now, noise, noise_pos, noise_rms, speed_biased, pc,
-                failed):
-    """``n_warm`` control steps of the active members with the actions ``zero``, in one
-    call, without measurement noise (nothing reads their observations); ``failed`` marks
-    the members that a step ended with a non-zero status."""
+def warm_kernel(n_warm, zero, active, batch, failed):
+    """``n_warm`` control steps of the active members of ``batch`` with the actions
+    ``zero``, in one call, without measurement noise (nothing reads their observations);
+    ``failed`` marks the members that a step ended with a non-zero status."""
+    status = batch.status
     for _ in range(n_warm):
-        step_kernel(False, zero, active, state, zi, road, k, steps, speed, n_valid, p, mdiag,
-                    cmat, kbar, nm, sos, inv_scales, settings, terms, rewards, iters, status,
-                    power, sensors, obs, road_now, noise, noise_pos, noise_rms, speed_biased,
-                    pc)
+        step_kernel(False, zero, active, batch)
         for i in range(active.shape[0]):
             if active[i] and status[i] != 0:
                 failed[i] = True
