@@ -103,7 +103,7 @@ Outputs: columns 0-1 the current front and rear road estimates; columns ``2 + i`
 the env masks). Column 2, the reference the env subtracts from every entry, takes the rear
 estimate's content above ``rear_hp`` (2 Hz) instead, in the proportion
 ``min(1, 4 sin^2(pi mu))`` of the read's fraction ``mu`` of a sample
-(:func:`blend_reference`).
+(:func:`estimators.history.blend_reference`).
 
 The preview and aliasing
 ------------------------
@@ -143,6 +143,7 @@ from road_env.layout import record, record_reader
 from road_env.validation import check_nonnegative, check_positive
 
 from ._checks import batch_error, check_batch, check_count, check_indices
+from .history import blend_reference, preview_from_history, ring_row
 
 __all__ = ["OnlineRoadEstimator"]
 
@@ -191,9 +192,6 @@ N_CAND = 3
 _N_TRI = N_FREE * (N_FREE + 1) // 2
 _N_PACK = _N_TRI + N_FREE + 1
 _STENCIL = np.array([-1.0, 16.0, -30.0, 16.0, -1.0])  # 12 dt^2 x'' (5-point, 4th order)
-# Error of a read at the fraction mu of a sample in content aliased from above Nyquist, in
-# power relative to that content: |1 - exp(2 pi i mu)|^2 = ALIAS_GAIN sin^2(pi mu).
-ALIAS_GAIN = 4.0
 
 
 def _sections(f_hp: float, dt: float) -> NDArray[np.float64]:
@@ -324,16 +322,6 @@ def _residual(aa, ay, yy, theta):
 
 
 @njit(inline="always")
-def _wrap(q, length):
-    """Ring row q, given within one ring length of [0, length)."""
-    if q < 0:
-        return q + length
-    if q >= length:
-        return q - length
-    return q
-
-
-@njit(inline="always")
 def _mirror_upper(a):
     """Copy the upper triangle of the square matrix ``a`` onto its lower one. The update
     kernel accumulates only the upper triangle of a symmetric system (the products are
@@ -458,57 +446,6 @@ def _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy, m
         d_aa[i] = 0.0
         d_ay[i] = 0.0
         d_yy[i] = 0.0
-
-
-@njit(cache=True)
-def preview_from_history(hist, p, avail, lag, row):
-    """Rear road at t + m dt, m = 0..P, into ``row[2:]``: the front estimate ``lag - m``
-    samples ago from the ring ``hist`` (newest at ``p``, ``avail`` older samples), by
-    4-point Lagrange interpolation (linear near the ends of the history); entries at or
-    beyond the delay repeat ``row[0]``, the front estimate now. ``0 <= p < len(hist)`` and
-    ``avail < len(hist)``."""
-    length = hist.shape[0]
-    for m in range(row.shape[0] - 2):
-        back = lag - m
-        if back <= 0.0:
-            row[2 + m] = row[0]
-            continue
-        if back > avail:
-            back = float(avail)
-        b0 = int(math.floor(back))
-        mu = back - b0
-        e0 = hist[_wrap(p - b0, length)]
-        if b0 + 1 > avail:
-            row[2 + m] = e0
-            continue
-        e1 = hist[_wrap(p - b0 - 1, length)]
-        if b0 < 1 or b0 + 2 > avail:
-            row[2 + m] = (1.0 - mu) * e0 + mu * e1
-            continue
-        em = hist[_wrap(p - b0 + 1, length)]
-        e2 = hist[_wrap(p - b0 - 2, length)]
-        row[2 + m] = (-mu * (mu - 1.0) * (mu - 2.0) / 6.0 * em
-                      + (mu + 1.0) * (mu - 1.0) * (mu - 2.0) / 2.0 * e0
-                      - (mu + 1.0) * mu * (mu - 2.0) / 2.0 * e1
-                      + (mu + 1.0) * mu * (mu - 1.0) / 6.0 * e2)
-
-
-@njit(cache=True)
-def blend_reference(row, lag, sos, z, enabled):
-    """Correct the preview's reference ``row[2]`` (the front history read at ``lag``
-    samples) with the rear corner's own estimate ``row[1]`` in its high band: ``row[2] +=
-    w HP(row[1] - row[2])``, ``HP`` the high-pass ``sos`` (state ``z``, filtered every call so
-    that it stays continuous), ``w = min(1, ALIAS_GAIN sin^2(pi mu))`` with ``mu`` the
-    fraction of a sample in ``lag``. The front samples carry road content from above the
-    Nyquist frequency, which a read between samples puts at the wrong phase (an error of
-    ``ALIAS_GAIN sin^2(pi mu)`` times its power); the rear samples are taken where the rear
-    wheel is, so they carry it right. The high-pass keeps the two corners' independent
-    low-frequency errors out of the preview entries."""
-    d = sos_step(sos, z, row[1] - row[2])
-    if enabled:
-        mu = lag - math.floor(lag)
-        s = math.sin(math.pi * mu)
-        row[2] += min(1.0, ALIAS_GAIN * s * s) * d
 
 
 # Batches of at least this many members are updated in parts on threads (the kernel
@@ -711,9 +648,9 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
             w_rear = 0.0
             w_front = 0.0
             for st in range(5):
-                w_rear += _STENCIL[st] * iring[i, _wrap(rear + 2 - st, length), 1]
+                w_rear += _STENCIL[st] * iring[i, ring_row(rear + 2 - st, length), 1]
                 v = 0.0
-                q = _wrap(front + 2 - st, length)
+                q = ring_row(front + 2 - st, length)
                 for o in range(2 * half):
                     v += taps[i, o] * iring[i, q, 0]
                     q = q - 1 if q > 0 else length - 1

@@ -53,7 +53,7 @@ from scipy.signal import butter, sosfilt_zi
 from road_env.validation import check_positive
 
 from ._checks import batch_error, check_batch, check_count, check_indices
-from .online import preview_from_history
+from .history import preview_from_history
 from .robustica import ConvergenceWarning
 
 __all__ = ["PaperICAEstimator", "resolve_ambiguity"]
