@@ -133,13 +133,13 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 from numba.experimental import structref
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import bilinear, butter
 
 from road_env.comfort import sos_section, sos_step
-from road_env.layout import record, record_reader
+from road_env.layout import ArrayStructType, record, record_reader
 from road_env.validation import check_nonnegative, check_positive
 
 from ._checks import batch_error, check_batch, check_count, check_indices
@@ -455,9 +455,8 @@ _THREADS = max(1, min(8, os.cpu_count() or 1))
 _POOL: list[ThreadPoolExecutor] = []  # one pool per process, made on first use
 
 
-# The update kernel's constants and per-member state, passed as one numba structure: numba
-# unboxes one argument for it instead of one per array (about 70 ns each). Its fields are
-# the estimator's own arrays (shared, not copied), in this order.
+# The update kernel's constants and per-member state, passed as one numba structure
+# (road_env.layout.ArrayStructType). Its fields are the estimator's own arrays, in this order.
 _STATE_FIELDS = (
     "started", "settings", "bq", "fit_sos", "ins_sos", "ref_sos", "taps", "k0", "dstate",
     "cand", "steps", "zf", "zb", "zi", "zr", "ring", "iring", "ering", "pos", "count", "b_aa",
@@ -466,9 +465,8 @@ _STATE_FIELDS = (
 
 
 @structref.register
-class _KernelStateType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class _KernelStateType(ArrayStructType):
+    """The numba type of a :class:`_KernelState`."""
 
 
 class _KernelState(structref.StructRefProxy):

@@ -17,7 +17,7 @@ one, bit for bit.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 from numba.experimental import structref
 
 from road_env.comfort import sos_section
@@ -59,6 +59,7 @@ from road_env.layout import (
     STATE_C,
     STATE_CMD,
     STATE_U,
+    ArrayStructType,
     StepSettings,
     read_step_settings,
 )
@@ -260,15 +261,13 @@ BATCH_FIELDS = (
 
 
 @structref.register
-class StepBatchType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class StepBatchType(ArrayStructType):
+    """The numba type of a :class:`StepBatch`."""
 
 
 class StepBatch(structref.StructRefProxy):
     """The arrays and records a kernel steps (members' rows and the shared constants, named
-    by :data:`BATCH_FIELDS`), as one argument: numba unboxes one object for it instead of
-    one per array (about 70 ns each). The arrays are shared, not copied."""
+    by :data:`BATCH_FIELDS`), as one argument (:class:`road_env.layout.ArrayStructType`)."""
 
 
 structref.define_proxy(StepBatch, StepBatchType, list(BATCH_FIELDS))

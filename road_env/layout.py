@@ -24,7 +24,7 @@ from collections.abc import Callable
 from typing import NamedTuple, get_type_hints
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 __all__ = ["DOF", "N_DOF", "STATE_X", "STATE_V", "STATE_A", "STATE_U", "STATE_C", "STATE_CMD",
            "STATE_SIZE",
@@ -33,7 +33,7 @@ __all__ = ["DOF", "N_DOF", "STATE_X", "STATE_V", "STATE_A", "STATE_U", "STATE_C"
            "B_FALLBACK", "B_CONST", "BLOCK_ROWS", "B_CMD1", "B_CMD2", "B_SUBSTEPS", "B_ITERS_TOTAL",
            "B_CODE", "B_WK_OUT", "B_ACC", "B_WK_STATE", "B_COEF1", "B_COEF2", "B_POWER",
            "K_KBAR", "K_C", "K_M", "K_MODEL", "K_INV_STATIC", "CAR_CONSTANTS",
-           "record", "record_reader", "StepSettings", "read_step_settings"]
+           "record", "record_reader", "ArrayStructType", "StepSettings", "read_step_settings"]
 
 DOF: tuple[str, ...] = ("seat", "body_bounce", "body_pitch", "wheel_front", "wheel_rear")
 """Degrees of freedom in state order: z_d, z_b, phi_b, z_w1, z_w2 (paper Eq. 1-9)."""
@@ -116,6 +116,16 @@ def record_reader(cls: type[NamedTuple]) -> Callable[[np.ndarray], NamedTuple]:
     read = namespace["read"]
     read.__doc__ = f"``{cls.__name__}`` of a record of its fields (road_env.layout.record)."
     return njit(inline="always")(read)
+
+
+class ArrayStructType(types.StructRef):
+    """Base of the numba structures a kernel takes its arrays in, one argument for many
+    (numba unboxes every array argument, about 70 ns each, on every call). A module
+    registers its own subclass (``numba.experimental.structref.register``) with a proxy
+    whose fields are its arrays, shared, not copied; a kernel reads them by name."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
 
 # Rows the environment's step kernel (road_env.kernels) appends to the Newmark block:
