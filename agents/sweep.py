@@ -19,6 +19,7 @@ CONFIG is a small YAML file (``sweeps/*.yaml``, see ``docs/sweeps.md``)::
       mode: max
       num_samples: 8
       space: {algo_kwargs.learning_rate: {loguniform: [1.0e-4, 1.0e-2]}}
+      seed: 0                        # of the sampler's draws (optional, 0)
     resources_per_trial: {cpu: 1}
     max_concurrent_trials: 2
     max_failures: 2                  # restarts of a trial whose worker died
@@ -63,7 +64,8 @@ TOP_KEYS: dict[str, type | tuple[type, ...]] = {
     "name": str, "timesteps": int, "grid": dict, "train": dict, "search": dict,
     "resources_per_trial": dict, "max_concurrent_trials": int, "max_failures": int}
 SEARCH_KEYS: dict[str, type | tuple[type, ...]] = {
-    "algorithm": str, "metric": str, "mode": str, "num_samples": int, "space": dict}
+    "algorithm": str, "metric": str, "mode": str, "num_samples": int, "space": dict,
+    "seed": int}
 SEARCH_ALGORITHMS = ("optuna",)
 DISTRIBUTIONS = ("uniform", "loguniform", "randint", "choice")
 RESOURCE_KEYS = ("cpu", "gpu")
@@ -198,7 +200,7 @@ def _parse_search(search: dict, source: str, kinds: dict[str, type]) -> dict[str
         if key in search:
             _check_type(f"{where}.{key}", search[key], kind)
     out = {"algorithm": "optuna", "metric": "mean_reward", "mode": "max", "num_samples": 8,
-           "space": {}, **search}
+           "space": {}, "seed": 0, **search}
     if out["algorithm"] not in SEARCH_ALGORITHMS:
         raise SweepError(f"{where}.algorithm {out['algorithm']!r} is unknown; allowed: "
                          f"{list(SEARCH_ALGORITHMS)}")
@@ -570,6 +572,7 @@ def _fit(tune: Any, spec: dict[str, Any], storage: Path, resume: bool, command: 
     search = spec["search"]
     tune_config: dict[str, Any] = {"max_concurrent_trials": spec["max_concurrent_trials"]}
     if search:
+        from optuna.samplers import TPESampler
         from ray.tune.search.optuna import OptunaSearch
 
         space = {k: tune.choice(v) for k, v in spec["grid"].items()}
@@ -577,7 +580,8 @@ def _fit(tune: Any, spec: dict[str, Any], storage: Path, resume: bool, command: 
             (name, args), = dist.items()
             space[key] = getattr(tune, name)(args) if name == "choice" else getattr(tune, name)(
                 *args)
-        tune_config.update(search_alg=OptunaSearch(), metric=search["metric"],
+        sampler = TPESampler(seed=search["seed"])
+        tune_config.update(search_alg=OptunaSearch(sampler=sampler), metric=search["metric"],
                            mode=search["mode"], num_samples=search["num_samples"])
     else:
         space = {k: tune.grid_search(v) for k, v in spec["grid"].items()}

@@ -1,20 +1,20 @@
 # A first search of hyperparams/sac.yml's settings (docs/training.md): Optuna's TPE through
-# Ray Tune, 8 trials of 150k steps on the blind observation of the realistic car
+# Ray Tune, 6 trials of 100k steps on the blind observation of the realistic car
 # (passenger_car_25ms, where the blind target is set), the other settings the recipe's.
 # Score: the best validation return (the recipe's road-scaled reward, on the validation roads
 # of training seed 1000; the evaluation roads are never used). Two trials at a time on two
-# cores. 150k steps is a short budget for the recipe's 1M: the search ranks settings by how
+# cores. 100k steps is a short budget for the recipe's 1M: the search ranks settings by how
 # fast they learn, not by where they end.
 # python -m agents.sweep sweeps/sac_recipe.yaml --storage /abs/path/sweep-sac-recipe
 name: sac-recipe
-timesteps: 150000
+timesteps: 100000
 grid:
   algo: [sac]
 search:
   algorithm: optuna
   metric: best_mean_reward
   mode: max
-  num_samples: 8
+  num_samples: 6
   space:
     algo_kwargs.learning_rate: {loguniform: [1.0e-4, 3.0e-3]}
     algo_kwargs.gamma: {choice: [0.98, 0.99, 0.995]}

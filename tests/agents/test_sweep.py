@@ -101,6 +101,12 @@ def test_optuna_search_samples_the_space(tmp_path, local_ray):
     assert all(1e-4 <= k["learning_rate"] <= 1e-2 and k["batch_size"] in (16, 32)
                and k["learning_starts"] == 50 for k in kwargs)
     assert kwargs[0]["learning_rate"] != kwargs[1]["learning_rate"]
+    # The sampler is seeded (search.seed, 0 by default): the same config draws the same trials.
+    sweep.run_sweep(config, tmp_path / "again")
+    again = [json.loads((r / "config.json").read_text())["hyperparams"]
+             for r in sweep.finished_runs(tmp_path / "again")]
+    assert (sorted(k["learning_rate"] for k in again)
+            == sorted(k["learning_rate"] for k in kwargs))
 
 
 @pytest.mark.slow
@@ -263,6 +269,7 @@ def test_rllib_env_creator_takes_the_env_keywords():
     ({"search": {"algorithm": "hyperopt"}}, "search.algorithm 'hyperopt' is unknown"),
     ({"search": {"space": {"algo_kwargs.learning_rate": {"normal": [0, 1]}}}},
      "space.algo_kwargs.learning_rate must be one of"),
+    ({"search": {"seed": 0.5}}, "search.seed must be int"),
 ])
 def test_bad_config_is_named(tmp_path, changes, message):
     t0 = time.time()
