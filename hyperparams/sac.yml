@@ -2,7 +2,8 @@
 # train.py reads it (python train.py --algo sac), and so does rl-zoo3:
 #   python -m rl_zoo3.train --algo sac --env road_env/HalfCar-v0 --gym-packages road_env \
 #       --conf-file hyperparams/sac.yml
-# How it was found, and what each setting is for: docs/training.md.
+# How it was found, and what each setting is for: docs/training.md. learning_rate, gamma,
+# tau and batch_size: the best trial of sweeps/sac_recipe.yaml (100k steps, one seed).
 road_env/HalfCar-v0:
   n_envs: 16
   n_timesteps: !!float 1e6
@@ -18,10 +19,10 @@ road_env/HalfCar-v0:
     - agents.features.MountVelocityWrapper
   buffer_size: 1000000
   learning_starts: 10000
-  batch_size: 256
-  gamma: 0.995
-  tau: 0.005
-  learning_rate: !!float 3e-4
+  batch_size: 512
+  gamma: 0.99
+  tau: 0.02
+  learning_rate: !!float 2.65e-3
   train_freq: 1
   gradient_steps: 4
   use_sde: true
