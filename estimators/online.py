@@ -883,13 +883,18 @@ class OnlineRoadEstimator:
     def _make_state(self) -> _KernelState:
         """The kernel's :class:`_KernelState` of this estimator's arrays (updated in place,
         never replaced, so the structure stays theirs)."""
-        return _kernel_state((
-            self._started, self._cfg, self._bq, self._fit_sos, self._ins_sos, self._ref_sos,
-            self._taps, self._k0, self._dstate, self._cand, self._steps, self._zf, self._zb,
-            self._zi, self._zr, self._ring, self._iring, self._ering, self._pos, self._count,
-            self._b_aa, self._b_ay, self.body_gain, self._body_ok, self._frows, self._d_za,
-            self._d_zy, self._d_aa, self._d_ay, self._d_yy, self.coefficients, self.ready,
-            self.road_estimate))
+        fields = {
+            "started": self._started, "settings": self._cfg, "bq": self._bq,
+            "fit_sos": self._fit_sos, "ins_sos": self._ins_sos, "ref_sos": self._ref_sos,
+            "taps": self._taps, "k0": self._k0, "dstate": self._dstate, "cand": self._cand,
+            "steps": self._steps, "zf": self._zf, "zb": self._zb, "zi": self._zi,
+            "zr": self._zr, "ring": self._ring, "iring": self._iring, "ering": self._ering,
+            "pos": self._pos, "count": self._count, "b_aa": self._b_aa, "b_ay": self._b_ay,
+            "gain": self.body_gain, "body_ok": self._body_ok, "frows": self._frows,
+            "d_za": self._d_za, "d_zy": self._d_zy, "d_aa": self._d_aa, "d_ay": self._d_ay,
+            "d_yy": self._d_yy, "coef": self.coefficients, "ready": self.ready,
+            "road_est": self.road_estimate}
+        return _kernel_state(tuple(fields[name] for name in _STATE_FIELDS))
 
     def __getstate__(self) -> dict:
         # The kernel's structure refers to these arrays; a copy gets one of its own.

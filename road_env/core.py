@@ -37,6 +37,7 @@ from road_env.dynamics import (
 )
 from road_env.estimator import check_estimator, resolve_estimator
 from road_env.kernels import (
+    BATCH_FIELDS,
     STATUS_MESSAGES,
     StepBatch,
     StepSettings,
@@ -413,14 +414,19 @@ class HalfCarCore:
     def _batch(self, sl: slice) -> StepBatch:
         """The kernels' :class:`~road_env.kernels.StepBatch` of members ``sl``: views of
         their rows, and the shared constants."""
-        return step_batch((self.state[sl], self.zi[sl], self.road[sl], self.k[sl], self.steps[sl],
-                self.speed_measured[sl], self.n_valid[sl], self._p, self._mdiag, self._cmat,
-                self._kbar, self._nm, self._sos, self._inv_scales, self._cfg,
-                self.terms[sl], self.rewards[sl], self.iters[sl], self.status[sl],
-                self.power[sl], self.sensors[sl], self.obs[sl], self._road_now[sl],
-                self._noise_block[sl],
-                self._noise_pos[sl], self._noise, self._speed_biased[sl],
-                None if self._pc is None else self._pc[sl]))
+        fields = {
+            "state": self.state[sl], "zi": self.zi[sl], "road": self.road[sl],
+            "k": self.k[sl], "steps": self.steps[sl], "speed": self.speed_measured[sl],
+            "n_valid": self.n_valid[sl], "p": self._p, "mdiag": self._mdiag,
+            "cmat": self._cmat, "kbar": self._kbar, "nm": self._nm, "sos": self._sos,
+            "inv_scales": self._inv_scales, "settings": self._cfg, "terms": self.terms[sl],
+            "rewards": self.rewards[sl], "iters": self.iters[sl], "status": self.status[sl],
+            "power": self.power[sl], "sensors": self.sensors[sl], "obs": self.obs[sl],
+            "road_now": self._road_now[sl], "noise": self._noise_block[sl],
+            "noise_pos": self._noise_pos[sl], "noise_rms": self._noise,
+            "speed_biased": self._speed_biased[sl],
+            "pc": None if self._pc is None else self._pc[sl]}
+        return step_batch(tuple(fields[name] for name in BATCH_FIELDS))
 
     def _run_chunks(self, kernel: Callable, scalars: tuple, head: tuple, active: np.ndarray,
                     tail: tuple = ()) -> list:
