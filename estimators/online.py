@@ -633,7 +633,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                 t = taps[i, o]
                 for j in range(N_CORNER):
                     fv[j] += t * ring[i, q, 0, j]
-                q = q - 1 if q > 0 else length - 1
+                q = ring_row(q - 1, length)
             y = fv[0] - ring[i, rear, 1, 0]
             for j in range(1, N_CORNER):
                 v = ring[i, rear, 1, j]
@@ -651,7 +651,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                 q = ring_row(front + 2 - st, length)
                 for o in range(2 * half):
                     v += taps[i, o] * iring[i, q, 0]
-                    q = q - 1 if q > 0 else length - 1
+                    q = ring_row(q - 1, length)
                 w_front += _STENCIL[st] * v
             zrow[0] = w_rear / (12.0 * dt * dt)
             zrow[N_CORNER - 1] = -w_front / (12.0 * dt * dt)

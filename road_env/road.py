@@ -237,27 +237,28 @@ FILTER_LANES = 8
 """Roads the zero-phase filter runs side by side (:func:`zero_phase_lanes`)."""
 
 
+@njit(inline="always")
+def _filter_row(w, j, sos, z):
+    """Row j of ``w`` through the sections ``sos``, every lane, states ``z`` (n_sec, 2,
+    FILTER_LANES) in place."""
+    for q in range(sos.shape[0]):
+        b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
+        for ln in range(FILTER_LANES):
+            w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
+                b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
+
+
 @njit(cache=True, nogil=True)
 def zero_phase_lanes(w, sos):
     """The contact-patch filter forward then backward over each column of ``w`` (m,
     FILTER_LANES), in place, every column from rest at both ends of the array: the columns
     are independent roads, filtered side by side (the lane loop vectorizes)."""
-    m = w.shape[0]
-    nsec = sos.shape[0]
-    z = np.zeros((nsec, 2, FILTER_LANES))
-    for j in range(m):
-        for q in range(nsec):
-            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
-            for ln in range(FILTER_LANES):
-                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
-                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
+    z = np.zeros((sos.shape[0], 2, FILTER_LANES))
+    for j in range(w.shape[0]):
+        _filter_row(w, j, sos, z)
     z[:] = 0.0
-    for j in range(m - 1, -1, -1):
-        for q in range(nsec):
-            b0, b1, b2, a1, a2 = sos[q, 0], sos[q, 1], sos[q, 2], sos[q, 4], sos[q, 5]
-            for ln in range(FILTER_LANES):
-                w[j, ln], z[q, 0, ln], z[q, 1, ln] = sos_section(
-                    b0, b1, b2, a1, a2, w[j, ln], z[q, 0, ln], z[q, 1, ln])
+    for j in range(w.shape[0] - 1, -1, -1):
+        _filter_row(w, j, sos, z)
 
 
 @njit(cache=True, nogil=True)
