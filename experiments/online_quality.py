@@ -194,6 +194,8 @@ def run_episode(
         ``preview_valid`` (n, P) the observation's rear-preview entries [m] and their
         masks as the agent sees them, ``action`` (n, 2) the actions applied, ``dt`` (the
         control step) [s], ``lag`` (the true wheelbase delay, for scoring only) [samples],
+        ``delay`` (n,) the wheelbase delay the estimator used after each step [s] (empty
+        for an estimator without a ``delay`` attribute),
         ``terminated`` (bool), ``error`` (str or None) and ``seconds``
         (wall time).
     """
@@ -210,7 +212,8 @@ def run_episode(
     options = None if speed_bias is None else {"speed_bias": float(speed_bias)}
     obs, _ = env.reset(seed=seed, options=options)
     npv = env.config.preview_steps
-    road, estimate, actions, preview, valid = [], [], [], [], []
+    road, estimate, actions, preview, valid, delay = [], [], [], [], [], []
+    est = env.core.estimator
     first, terminated, truncated, error = True, False, False, None
     while not (terminated or truncated):
         action = act(obs, first)
@@ -221,6 +224,8 @@ def run_episode(
         estimate.append(info["road_estimate"])
         preview.append(obs[N_BLIND:N_BLIND + npv] * ROAD_SCALE)
         valid.append(obs[N_BLIND + npv:N_BLIND + 2 * npv] > 0.5)
+        if hasattr(est, "delay"):
+            delay.append(float(est.delay[0]))
         if terminated:
             error = info.get("error")
     car = env.core.car_params[0]
@@ -229,7 +234,7 @@ def run_episode(
     return {"road": np.array(road), "estimate": np.array(estimate),
             "preview": np.array(preview, dtype=np.float64), "preview_valid": np.array(valid),
             "action": np.array(actions), "dt": float(env.config.control_dt),
-            "lag": float(lag), "terminated": terminated, "error": error,
+            "lag": float(lag), "delay": np.array(delay), "terminated": terminated, "error": error,
             "seconds": time.perf_counter() - start}
 
 
@@ -303,6 +308,34 @@ def sample_bound(road: NDArray, lag: float, i: int, t: NDArray) -> float:
     y = road[t + i, 1] - ref
     w, *_ = np.linalg.lstsq(a, y, rcond=None)
     return float(mac(y, a @ w))
+
+
+def delay_error(delay: NDArray, true_delay: float, dt: float,
+                score_seconds: float) -> dict[str, float] | None:
+    """The estimator's wheelbase delay against the true one over the scored tail.
+
+    Parameters
+    ----------
+    delay : ndarray, shape (n,)
+        The delay the estimator used after each step [s] (empty: not reported).
+    true_delay : float
+        wheelbase / true speed [s].
+    dt : float
+        Control step [s].
+    score_seconds : float
+        Scored tail [s].
+
+    Returns
+    -------
+    dict or None
+        ``mean`` and ``max_abs``: the relative error ``delay / true_delay - 1`` [%], mean
+        and largest magnitude over the tail; None without a delay record.
+    """
+    if delay.size == 0:
+        return None
+    tail = delay[-int(round(score_seconds / dt)):]
+    rel = 100.0 * (tail / true_delay - 1.0)
+    return {"mean": float(rel.mean()), "max_abs": float(np.abs(rel).max())}
 
 
 def score_entries(
@@ -408,7 +441,8 @@ def run(
         Settings, ``cells`` (one dict per episode: ``car`` "nominal" or "perturbed",
         ``policy``, ``class``, ``speed``, ``mac`` and ``relative_error`` [front, rear],
         ``worse_mac`` (``None`` where the episode terminated early), ``meets_target``,
-        ``terminated``, ``error``, ``steps``, ``seconds``) and
+        ``delay_error`` (:func:`delay_error`), ``terminated``, ``error``, ``steps``,
+        ``seconds``) and
         ``seconds`` (total wall time).
     """
     from road_env.estimator import resolve_estimator
@@ -440,6 +474,8 @@ def run(
                     pv = score_entries(ep["road"], ep["preview"], ep["preview_valid"],
                                        ep["dt"], score_seconds, lag=ep["lag"])
                     cell["preview"] = pv
+                    cell["delay_error"] = delay_error(ep["delay"], ep["lag"] * ep["dt"],
+                                                      ep["dt"], score_seconds)
                     if pv["entries"]:
                         j = int(np.argmin(pv["mac"]))
                         cell["worst_entry"] = {"entry": pv["entries"][j], "mac": pv["mac"][j],
@@ -555,6 +591,19 @@ def summarise(results: dict[str, Any]) -> str:
                  f"{worst['speed']:g} m/s). In {bounded} more, every entry below it has a "
                  f"sample bound below {results['target_mac']:g}. Runtime "
                  f"{results['seconds']:.0f} s.")
+    if any(c.get("delay_error") for c in cells):
+        lines += ["", "The estimator's wheelbase delay against the true one over the scored "
+                  "tail: mean relative error % (largest magnitude).", "",
+                  "| car | policy | class | " + " | ".join(f"{s:g} m/s" for s in speeds)
+                  + " |", "|" + "---|" * (3 + len(speeds))]
+        for car, policy, cls in rows:
+            sel = {c["speed"]: c for c in cells
+                   if (c["car"], c["policy"], c["class"]) == (car, policy, cls)}
+            txt = []
+            for sp in speeds:
+                d = sel[sp].get("delay_error") if sp in sel else None
+                txt.append("" if d is None else f"{d['mean']:+.2f} ({d['max_abs']:.2f})")
+            lines.append(f"| {car} | {policy} | {cls} | " + " | ".join(txt) + " |")
     return "\n".join(lines)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from estimators.metrics import band_mac
-from experiments.online_quality import main, run_episode, score_tail, summarise
+from experiments.online_quality import delay_error, main, run_episode, score_tail, summarise
 
 
 def test_one_cell_writes_table_and_json(tmp_path, capsys):
@@ -25,10 +25,23 @@ def test_one_cell_writes_table_and_json(tmp_path, capsys):
         assert cell["worse_mac"] == min(cell["mac"])
         assert cell["meets_target"] == (cell["worse_mac"] >= 0.9)
         assert cell["worse_mac"] > 0.9  # a class-C road at 20 m/s, after warm-up
+        # The default estimator finds the delay of an integer-sample lag to within 2 %.
+        assert abs(cell["delay_error"]["mean"]) < 2.0
     assert "| nominal | skyhook | C |" in table and "| perturbed | passive | C |" in table
     met = sum(c["meets_target"] for c in results["cells"])
     assert f"All: {met}/3 cells meet the target." in table
     assert table.strip() in capsys.readouterr().out
+    assert "The estimator's wheelbase delay against the true one" in table
+
+
+def test_delay_error_is_relative_over_the_tail_only():
+    true = 0.13
+    delay = np.concatenate([np.full(500, 0.5 * true), np.full(300, 1.02 * true),
+                            np.full(100, 0.99 * true)])
+    err = delay_error(delay, true, 0.01, 4.0)  # the last 400 steps
+    assert err["mean"] == pytest.approx((200 * 2.0 + 100 * 2.0 + 100 * -1.0) / 400)
+    assert err["max_abs"] == pytest.approx(2.0)
+    assert delay_error(np.zeros(0), true, 0.01, 4.0) is None
 
 
 def test_score_is_band_mac_of_the_whole_record_on_its_tail():
