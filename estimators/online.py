@@ -61,8 +61,9 @@ Physics used (no vehicle parameter is read except the wheelbase)
   seconds after the delay rows start, and at every solve after that, ``tau`` moves to the
   vertex of the parabola through the three residuals; the candidates re-centre when the
   vertex is more than 0.75 samples from ``n``. When ``tau`` has moved by more than
-  ``delay_reset`` (1 %) since the delay fit's rows began, its normal equations restart. The
-  true speed or delay is never read.
+  ``delay_reset`` (10 %) since the delay fit's rows began, its normal equations restart;
+  smaller moves keep the rows, which the forgetting replaces. The true speed or delay is
+  never read.
 
 Aliasing and the instrument
 ---------------------------
@@ -731,10 +732,11 @@ class OnlineRoadEstimator:
         The candidate-lag fits start with the delay rows (``body_start + settle``); the
         delay is first moved to their best lag this long after [s], then at every solve
         (and again this long after the candidates move by a sample).
-    delay_reset : float, default 0.01
+    delay_reset : float, default 0.1
         When the delay has moved by more than this fraction since the delay-fit rows were
         started, their normal equations are restarted (and solved again once
-        ``2 / band[0]`` seconds of rows are in).
+        ``2 / band[0]`` seconds of rows are in). A restart on a smooth road costs more than
+        rows a few per cent off the delay do (docs/estimation.md).
     force_data : float, default 0.5
         While an actuator force acts, the body model's acceleration is double-integrated
         only once the body fit has been solved on at least this much driving with a
@@ -768,7 +770,7 @@ class OnlineRoadEstimator:
         body_start: float = 2.0, settle: float = 2.0, warmup: float = 10.0,
         memory: float = 60.0, f_hp: float = 0.02, lead: int = 8, iv_guard: float = 10.0,
         min_speed: float = 2.0, delay_memory: float = 20.0,
-        delay_track: float = 2.0, delay_reset: float = 0.01, force_data: float = 0.5,
+        delay_track: float = 2.0, delay_reset: float = 0.1, force_data: float = 0.5,
         rear_hp: float = 2.0,
     ) -> None:
         self.n_envs = check_count("n_envs", n_envs)
