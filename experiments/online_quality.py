@@ -566,16 +566,12 @@ def summarise(results: dict[str, Any]) -> str:
               f"{results['target_mac']:g} for classes B-E.", "",
               "| car | policy | class | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |",
               "|" + "---|" * (3 + len(speeds))]
-    for car, policy, cls in rows:
-        sel = {c["speed"]: c for c in cells
-               if (c["car"], c["policy"], c["class"]) == (car, policy, cls)}
-        txt = []
-        for sp in speeds:
-            w = sel[sp].get("worst_entry") if sp in sel else None
-            txt.append("fail" if w is None else
-                       f"{w['mac']:.3f} (i{w['entry']}; {w['bound_mac']:.3f}, "
-                       f"{w.get('sample_bound_mac', math.nan):.3f})")
-        lines.append(f"| {car} | {policy} | {cls} | " + " | ".join(txt) + " |")
+    def entry(cell: dict[str, Any] | None) -> str:
+        w = None if cell is None else cell.get("worst_entry")
+        return ("fail" if w is None else f"{w['mac']:.3f} (i{w['entry']}; "
+                f"{w['bound_mac']:.3f}, {w.get('sample_bound_mac', math.nan):.3f})")
+
+    lines += _speed_rows(cells, rows, speeds, entry)
     lines.append("")
     scored = [c for c in cells if c["class"] != "A"]
     ok = sum(bool(c.get("entries_meet_target")) for c in scored)
@@ -596,15 +592,26 @@ def summarise(results: dict[str, Any]) -> str:
                   "tail: mean relative error % (largest magnitude).", "",
                   "| car | policy | class | " + " | ".join(f"{s:g} m/s" for s in speeds)
                   + " |", "|" + "---|" * (3 + len(speeds))]
-        for car, policy, cls in rows:
-            sel = {c["speed"]: c for c in cells
-                   if (c["car"], c["policy"], c["class"]) == (car, policy, cls)}
-            txt = []
-            for sp in speeds:
-                d = sel[sp].get("delay_error") if sp in sel else None
-                txt.append("" if d is None else f"{d['mean']:+.2f} ({d['max_abs']:.2f})")
-            lines.append(f"| {car} | {policy} | {cls} | " + " | ".join(txt) + " |")
+
+        def delay(cell: dict[str, Any] | None) -> str:
+            d = None if cell is None else cell.get("delay_error")
+            return "" if d is None else f"{d['mean']:+.2f} ({d['max_abs']:.2f})"
+
+        lines += _speed_rows(cells, rows, speeds, delay)
     return "\n".join(lines)
+
+
+def _speed_rows(cells: list[dict[str, Any]], rows: list[tuple[str, str, str]],
+                speeds: Sequence[float], text: Callable[[dict[str, Any] | None], str]
+                ) -> list[str]:
+    """Table rows ``| car | policy | class | text(cell) per speed |`` (None: no such cell)."""
+    out = []
+    for car, policy, cls in rows:
+        sel = {c["speed"]: c for c in cells
+               if (c["car"], c["policy"], c["class"]) == (car, policy, cls)}
+        out.append(f"| {car} | {policy} | {cls} | "
+                   + " | ".join(text(sel.get(sp)) for sp in speeds) + " |")
+    return out
 
 
 def _speeds(text: str) -> tuple[float, ...]:
