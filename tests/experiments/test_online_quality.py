@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 
 from estimators.metrics import band_mac
 from experiments.online_quality import delay_error, main, run_episode, score_tail, summarise
+from road_env.estimator import resolve_estimator
 
 
 def test_one_cell_writes_table_and_json(tmp_path, capsys):
@@ -156,3 +158,14 @@ def test_randomised_vehicles_reach_the_env_and_the_report():
     np.testing.assert_array_equal(ep["road"], fixed["road"])  # same road, another car
     assert np.abs(ep["estimate"][-100:]).max() > 0  # ready
     assert not np.array_equal(ep["estimate"], fixed["estimate"])
+
+
+def test_smooth_road_keeps_the_delay_fit_rows_through_small_delay_moves():
+    # Class A, 10 m/s, speed given 3 % low: the tracked delay wanders by 1-2 % here. With the
+    # delay fit restarted on every 1 % move (delay_reset=0.01) this drive scores 0.82.
+    ep = run_episode("A", 10.0, "passive", seed=2, speed_bias=-0.03)
+    assert min(score_tail(ep["road"], ep["estimate"], ep["dt"], 40.0)["mac"]) >= 0.9
+    eager = run_episode("A", 10.0, "passive", seed=2, speed_bias=-0.03,
+                        estimator=functools.partial(resolve_estimator("wheel_eom_delay"),
+                                                    delay_reset=0.01))
+    assert min(score_tail(eager["road"], eager["estimate"], eager["dt"], 40.0)["mac"]) < 0.9
