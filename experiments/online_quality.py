@@ -214,6 +214,7 @@ def run_episode(
     npv = env.config.preview_steps
     road, estimate, actions, preview, valid, delay = [], [], [], [], [], []
     est = env.core.estimator
+    has_delay = hasattr(est, "delay")
     first, terminated, truncated, error = True, False, False, None
     while not (terminated or truncated):
         action = act(obs, first)
@@ -224,7 +225,7 @@ def run_episode(
         estimate.append(info["road_estimate"])
         preview.append(obs[N_BLIND:N_BLIND + npv] * ROAD_SCALE)
         valid.append(obs[N_BLIND + npv:N_BLIND + 2 * npv] > 0.5)
-        if hasattr(est, "delay"):
+        if has_delay:
             delay.append(float(est.delay[0]))
         if terminated:
             error = info.get("error")
