@@ -17,7 +17,7 @@ from numba import njit
 
 from road_env.comfort import sos_step
 
-__all__ = ["ALIAS_GAIN", "blend_reference", "preview_from_history", "ring_row"]
+__all__ = ["ALIAS_GAIN", "blend_reference", "lagrange4", "preview_from_history", "ring_row"]
 
 # Error of a read at the fraction mu of a sample in content aliased from above Nyquist, in
 # power relative to that content: |1 - exp(2 pi i mu)|^2 = ALIAS_GAIN sin^2(pi mu).
@@ -32,6 +32,16 @@ def ring_row(q, length):
     if q >= length:
         return q - length
     return q
+
+
+@njit(inline="always")
+def lagrange4(mu):
+    """Weights of the 4-point Lagrange read at the fraction ``mu`` (0 <= mu < 1) of a sample
+    past row ``b``: on rows ``b - 1, b, b + 1, b + 2`` (one sample newer to two older)."""
+    return (-mu * (mu - 1.0) * (mu - 2.0) / 6.0,
+            (mu + 1.0) * (mu - 1.0) * (mu - 2.0) / 2.0,
+            -(mu + 1.0) * mu * (mu - 2.0) / 2.0,
+            (mu + 1.0) * mu * (mu - 1.0) / 6.0)
 
 
 @njit(cache=True)
@@ -61,10 +71,8 @@ def preview_from_history(hist, p, avail, lag, row):
             continue
         em = hist[ring_row(p - b0 + 1, length)]
         e2 = hist[ring_row(p - b0 - 2, length)]
-        row[2 + m] = (-mu * (mu - 1.0) * (mu - 2.0) / 6.0 * em
-                      + (mu + 1.0) * (mu - 1.0) * (mu - 2.0) / 2.0 * e0
-                      - (mu + 1.0) * mu * (mu - 2.0) / 2.0 * e1
-                      + (mu + 1.0) * mu * (mu - 1.0) / 6.0 * e2)
+        wm, w0, w1, w2 = lagrange4(mu)
+        row[2 + m] = wm * em + w0 * e0 + w1 * e1 + w2 * e2
 
 
 @njit(cache=True)

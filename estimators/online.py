@@ -55,12 +55,17 @@ Physics used (no vehicle parameter is read except the wheelbase)
   Kaiser-windowed sinc FIR of ``2 lead`` taps using past samples only.
 * **Delay estimate** (blind, online): the measured speed carries an odometry bias, so
   ``wheelbase / measured speed`` is only the prior of ``tau``. Three *candidate fits* solve
-  the delay relation by least squares at the integer lags ``n - 1, n, n + 1`` samples
-  (plain ring reads, each with its own coefficients, so a lag error is not absorbed by
-  coefficients fitted at that lag; forgetting time ``delay_memory``). ``delay_track``
-  seconds after the delay rows start, and at every solve after that, ``tau`` moves to the
-  vertex of the parabola through the three residuals; the candidates re-centre when the
-  vertex is more than 0.75 samples from ``n``. When ``tau`` has moved by more than
+  the delay relation by least squares at the lags ``c - s, c, c + s`` samples (4-point
+  Lagrange reads of the ring, each with its own coefficients, so a lag error is not
+  absorbed by coefficients fitted at that lag; forgetting time ``delay_memory``).
+  ``delay_track`` seconds after the delay rows start, and at every solve after that,
+  ``tau`` moves to the vertex of the parabola through the three residuals. The candidates
+  start coarse (``s`` = 1, ``c`` the integer lag nearest the prior), re-centre on the
+  nearest integer while the vertex is more than 0.75 ``s`` from ``c``, then turn fine
+  (``s = delay_spacing``, 0.25) around the vertex and follow it: under a feedback force the
+  residual has a sharp minimum and flat sides beyond half a sample, so that a parabola
+  through lags a sample apart puts the vertex towards ``c`` (by 0.37 samples, 3.6 %, under
+  a skyhook at 25 m/s). When ``tau`` has moved by more than
   ``delay_reset`` (10 %) since the delay fit's rows began, its normal equations restart;
   smaller moves keep the rows, which the forgetting replaces. The true speed or delay is
   never read.
@@ -144,7 +149,7 @@ from road_env.layout import ArrayStructType, record, record_reader
 from road_env.validation import check_nonnegative, check_positive
 
 from ._checks import batch_error, check_batch, check_count, check_indices
-from .history import blend_reference, preview_from_history, ring_row
+from .history import blend_reference, lagrange4, preview_from_history, ring_row
 
 __all__ = ["OnlineRoadEstimator"]
 
@@ -174,6 +179,7 @@ class Settings(NamedTuple):
     lam_candidates: float  # forgetting factor of the candidate-lag fits
     track_start: float  # [steps] first delay move
     delay_reset: float  # relative delay move that restarts the fit
+    fine_spacing: float  # [samples] spacing of the candidate lags once the coarse ones settle
     min_rows: float  # rows the delay fit needs since its last restart
     force_rows: float  # forced rows the body fit needs before its model is used under force
     rear_blend: float  # 1: the rear-now reference takes the rear estimate's high band; 0: not
@@ -183,10 +189,10 @@ _read_settings = record_reader(Settings)
 
 # Per-member delay state (dstate columns): the lag in use [samples], the lag the delay-fit
 # rows were started with, rows since then, the centre of the candidate lags, rows of the
-# candidate fits.
-_D_LAG, _D_LAG_ROWS, _D_ROWS, _D_CENTRE, _D_CAND_ROWS = range(5)
-_N_DSTATE = 5
-# Candidate fits at integer lags centre - 1, centre, centre + 1: per candidate the packed
+# candidate fits, the spacing of the candidate lags [samples].
+_D_LAG, _D_LAG_ROWS, _D_ROWS, _D_CENTRE, _D_CAND_ROWS, _D_SPACING = range(6)
+_N_DSTATE = 6
+# Candidate fits at lags centre - spacing, centre, centre + spacing: per candidate the packed
 # normal equations [A^T A (upper triangle, row-major), A^T y, y^T y] of the least-squares
 # delay relation.
 N_CAND = 3
@@ -412,29 +418,38 @@ def _candidate_residual(pack):
 def _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy, max_lag):
     """Move member i's lag to the minimum of the candidate fits' residuals.
 
-    Each candidate fits the delay relation at one integer lag (centre - 1, centre,
-    centre + 1 samples) with its own coefficients, so a lag error is not absorbed by
+    Each candidate fits the delay relation at one lag (centre - s, centre, centre + s
+    samples, s the spacing) with its own coefficients, so a lag error is not absorbed by
     coefficients fitted at that lag. The lag is the vertex of the parabola through the
-    three residuals, at most one sample from the centre; when it is more than 0.75 samples
-    off, the candidates re-centre on the nearest integer lag and start again. The
-    delay-fit normal equations restart when the lag has moved by more than the reset
-    tolerance since their rows began."""
+    three residuals, at most s from the centre. The coarse candidates (s = 1, integer
+    lags) re-centre on the nearest integer lag while the vertex is more than 0.75 s off;
+    once it is within, they are replaced by fine ones (``fine_spacing``) centred on the
+    vertex, which re-centre on the vertex whenever it is more than 0.75 s off. (Under a
+    feedback force the residual's minimum is sharp and its sides flat beyond half a
+    sample, so a parabola through lags a sample apart places it towards the centre.)
+    Every re-centring starts the candidate fits again. The delay-fit normal equations
+    restart when the lag has moved by more than the reset tolerance since their rows
+    began."""
     res = np.empty(N_CAND)
     for c in range(N_CAND):
         res[c] = _candidate_residual(cand[i, c])
     if not (math.isfinite(res[0]) and math.isfinite(res[1]) and math.isfinite(res[2])):
         return
     centre = dstate[i, _D_CENTRE]
+    spacing = dstate[i, _D_SPACING]
     den = res[0] - 2.0 * res[1] + res[2]
     if den > 0.0:
         frac = min(1.0, max(-1.0, 0.5 * (res[0] - res[2]) / den))
     else:  # no minimum between the candidates: towards the better side
         frac = -1.0 if res[0] < res[2] else 1.0
-    lag = centre + frac
-    if abs(frac) > 0.75:
-        new = float(round(lag))
-        if 1.0 <= new <= max_lag:
+    lag = centre + spacing * frac
+    coarse = spacing > cfg.fine_spacing
+    if abs(frac) > 0.75 or coarse:
+        new = float(round(lag)) if coarse and abs(frac) > 0.75 else lag
+        if 1.0 + cfg.fine_spacing <= new <= max_lag:  # the reads' rows stay in the ring
             dstate[i, _D_CENTRE] = new
+            if abs(frac) <= 0.75:
+                dstate[i, _D_SPACING] = cfg.fine_spacing
             dstate[i, _D_CAND_ROWS] = 0.0
             cand[i] = 0.0
     if abs(lag - dstate[i, _D_LAG]) > 1e-9:
@@ -603,15 +618,24 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
         steps[i] += 1
         k = steps[i]
         # Candidate fits: the delay relation by least squares, rear now against the front
-        # `centre + c - 1` samples ago (integer lags: plain ring reads).
+        # `centre + (c - 1) spacing` samples ago (4-point Lagrange reads; plain ring reads
+        # at the coarse candidates' integer lags).
         if k > cfg.delay_start:
-            ctr = int(dstate[i, _D_CENTRE])
             for c in range(N_CAND):
-                q = (p - ctr - c + 1) % length
-                y = ring[i, q, 0, 0] - ring[i, p, 1, 0]
+                back = dstate[i, _D_CENTRE] + (c - 1) * dstate[i, _D_SPACING]
+                b0 = int(math.floor(back))
+                wm, w0, w1, w2 = lagrange4(back - b0)
+                qm = ring_row(p - b0 + 1, length)
+                q0 = ring_row(p - b0, length)
+                q1 = ring_row(q0 - 1, length)
+                q2 = ring_row(q0 - 2, length)
+                for j in range(N_CORNER):
+                    fv[j] = (wm * ring[i, qm, 0, j] + w0 * ring[i, q0, 0, j]
+                             + w1 * ring[i, q1, 0, j] + w2 * ring[i, q2, 0, j])
+                y = fv[0] - ring[i, p, 1, 0]
                 for j in range(N_CORNER - 1):
                     arow[j] = ring[i, p, 1, j + 1]
-                    arow[N_CORNER - 1 + j] = -ring[i, q, 0, j + 1]
+                    arow[N_CORNER - 1 + j] = -fv[j + 1]
                 pk = cand[i, c]
                 t = 0
                 for j in range(N_FREE):
@@ -737,6 +761,10 @@ class OnlineRoadEstimator:
         started, their normal equations are restarted (and solved again once
         ``2 / band[0]`` seconds of rows are in). A restart on a smooth road costs more than
         rows a few per cent off the delay do (docs/estimation.md).
+    delay_spacing : float, default 0.25
+        Spacing of the fine candidate lags [samples], in (0, 1): once the coarse
+        candidates (a sample apart) place the delay within 0.75 samples of their centre,
+        candidates this far apart take over around it.
     force_data : float, default 0.5
         While an actuator force acts, the body model's acceleration is double-integrated
         only once the body fit has been solved on at least this much driving with a
@@ -770,8 +798,8 @@ class OnlineRoadEstimator:
         body_start: float = 2.0, settle: float = 2.0, warmup: float = 10.0,
         memory: float = 60.0, f_hp: float = 0.02, lead: int = 8, iv_guard: float = 10.0,
         min_speed: float = 2.0, delay_memory: float = 20.0,
-        delay_track: float = 2.0, delay_reset: float = 0.1, force_data: float = 0.5,
-        rear_hp: float = 2.0,
+        delay_track: float = 2.0, delay_reset: float = 0.1, delay_spacing: float = 0.25,
+        force_data: float = 0.5, rear_hp: float = 2.0,
     ) -> None:
         self.n_envs = check_count("n_envs", n_envs)
         self.preview_steps = check_count("preview_steps", preview_steps)
@@ -785,6 +813,8 @@ class OnlineRoadEstimator:
             check_positive(name, value)
         check_nonnegative("force_data", force_data)
         check_nonnegative("rear_hp", rear_hp)
+        if not 0.0 < delay_spacing < 1.0:
+            raise ValueError(f"delay_spacing must be in (0, 1) samples; got {delay_spacing!r}")
         if force_data >= 0.5 * memory:
             raise ValueError(f"force_data ({force_data!r} s) must be below memory / 2 "
                              f"({0.5 * memory:g} s), so that the forgetting fit's count of "
@@ -820,6 +850,7 @@ class OnlineRoadEstimator:
                         "iv_guard": float(iv_guard), "min_speed": self.min_speed,
                         "delay_memory": float(delay_memory),
                         "delay_track": float(delay_track), "delay_reset": float(delay_reset),
+                        "delay_spacing": float(delay_spacing),
                         "force_data": float(force_data), "rear_hp": float(rear_hp)}
         # The delay fit is solved on at least min_rows rows since its last restart (a
         # quarter of them for the first solve, at warmup): all rows after the first delay
@@ -831,7 +862,7 @@ class OnlineRoadEstimator:
             delay_start=float(steps["delay_start"]), warmup=float(steps["warmup"]),
             ridge=1e-9, dt=float(dt), lead=float(self.lead), iv_guard=float(iv_guard),
             lam_candidates=math.exp(-dt / delay_memory), track_start=float(steps["track"]),
-            delay_reset=float(delay_reset),
+            delay_reset=float(delay_reset), fine_spacing=float(delay_spacing),
             min_rows=float(max(1, min(steps["warmup"] - steps["track"],
                                       round(2.0 / (band[0] * dt))))),
             force_rows=float(force_data / dt), rear_blend=1.0 if rear_hp > 0.0 else 0.0))
@@ -940,6 +971,7 @@ class OnlineRoadEstimator:
             _set_lag(i, lag, self.lead, self._taps, self._k0, self._dstate)
             self._dstate[i, _D_LAG_ROWS] = lag
             self._dstate[i, _D_CENTRE] = max(1, round(lag))
+            self._dstate[i, _D_SPACING] = 1.0
         self._delay_set[idx] = True
         self._n_unset = int((~self._delay_set).sum())
 

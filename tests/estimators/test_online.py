@@ -271,6 +271,24 @@ def test_delay_is_estimated_under_a_speed_bias(bias):
     assert np.all(band_mac(road[1501:], out[1501:, :2], DT) > 0.95)
 
 
+@pytest.mark.parametrize("speed", [25.0, 15.0])
+def test_delay_is_estimated_under_a_feedback_force(speed):
+    """Under a skyhook-like feedback force from the start, the candidate fits' residual
+    has a sharp minimum with flat sides: the delay still converges to within 1 % of
+    wheelbase / speed (10.4 and 17.3 samples: fractional), with the speed measured 3 % low."""
+    sens, force, road = stream("C", speed, "skyhook", 40.0, seed=1)
+    assert np.abs(force[500:]).std() > 50.0
+    est = make_est()
+    run(est, sens, force, 0.97 * speed)
+    assert abs(est.delay[0] / (P.wheelbase / speed) - 1.0) < 0.01, est.delay[0]
+
+
+@pytest.mark.parametrize("delay_spacing", [0.0, 1.0, -0.25, float("nan")])
+def test_bad_delay_spacing_is_a_value_error(delay_spacing):
+    with pytest.raises(ValueError, match="delay_spacing"):
+        make_est(delay_spacing=delay_spacing)
+
+
 @pytest.mark.parametrize("speed", [-20.0, np.nan, np.inf, 1.0])
 def test_bad_speed_is_a_value_error_naming_it(speed):
     est = make_est()
