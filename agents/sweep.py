@@ -387,8 +387,13 @@ def _report_callback(run_dir: Path, replay: bool) -> Any:
 
 
 def run_name(cfg: dict[str, Any], trial_id: str) -> str:
-    """``ALGO-OBS-VEHICLE-sSEED-TRIALID``: the run directory of a trial."""
-    return f"{cfg['algo']}-{cfg['observation']}-{cfg['vehicle']}-s{cfg['seed']}-{trial_id}"
+    """``FAMILY-VEHICLE-sSEED-TRIALID``: the run directory of a trial, FAMILY the agent
+    family its run will load as (:func:`agents.training.run_family`: the recipe and the
+    observation mode, ``ppo_linear-estimated`` for ``hyperparams/ppo_linear.yml``)."""
+    from agents.training import run_family
+
+    family = run_family(cfg, f"{cfg['algo']}-{cfg['observation']}")
+    return f"{family}-{cfg['vehicle']}-s{cfg['seed']}-{trial_id}"
 
 
 def _log_session(run_dir: Path, entry: dict[str, Any], new: bool) -> None:

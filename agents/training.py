@@ -62,6 +62,7 @@ __all__ = [
     "FixedRoadsWrapper",
     "make_env",
     "env_kwargs_for",
+    "run_family",
     "TrainedAgent",
     "load_agent",
     "library_versions",
@@ -467,7 +468,7 @@ _NORMALISATION = {"model.zip": "vecnormalize.pkl", "best_model.zip": "best_vecno
 """The observation normalisation (SB3 VecNormalize statistics) written beside each model."""
 
 
-def _family(config: dict[str, Any], name: str) -> str:
+def run_family(config: dict[str, Any], name: str) -> str:
     """``<recipe>-<observation>`` of a train.py run: the recipe its file's name (``ppo`` for
     ``hyperparams/ppo.yml``) when the run used the checkout's file as it is, budget included,
     else ``<recipe>_custom`` (so that runs of other settings are never pooled with the
@@ -529,7 +530,7 @@ class TrainedAgent:
             raise ValueError(f"{path} holds no model file; looked for {candidates}")
         self.model_path = files[0]
         self.name = self.config.get("name", path.name)
-        self.family = _family(self.config, self.name)
+        self.family = run_family(self.config, self.name)
         from agents.hyperparams import FEATURES_WRAPPER, parse_recipe
 
         recipe = (parse_recipe(self.config["algo"], self.config["hyperparams"])

@@ -618,8 +618,8 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
         steps[i] += 1
         k = steps[i]
         # Candidate fits: the delay relation by least squares, rear now against the front
-        # `centre + (c - 1) spacing` samples ago (4-point Lagrange reads; plain ring reads
-        # at the coarse candidates' integer lags).
+        # `centre + (c - 1) spacing` samples ago (4-point Lagrange reads, which at the
+        # coarse candidates' integer lags are the samples themselves).
         if k > cfg.delay_start:
             for c in range(N_CAND):
                 back = dstate[i, _D_CENTRE] + (c - 1) * dstate[i, _D_SPACING]

@@ -361,3 +361,15 @@ def test_train_config_from_options_and_vehicle():
         train.config_from_options({"vehicle": "bus"})
     with pytest.raises(ValueError, match="--actuation 'bogus' is unknown"):
         train.config_from_options({"actuation": "bogus"})
+
+
+def test_run_directories_are_named_for_the_family_they_load_as():
+    import train
+
+    linear = train.config_from_options({"hyperparams": "hyperparams/ppo_linear.yml",
+                                        "observation": "estimated", "seed": 2})
+    assert sweep.run_name(linear, "ab_00001") == "ppo_linear-estimated-paper-s2-ab_00001"
+    mlp = train.config_from_options({"algo": "ppo", "observation": "oracle", "seed": 0})
+    assert sweep.run_name(mlp, "ab_00002") == "ppo-oracle-paper-s0-ab_00002"
+    short = train.config_from_options({"algo": "sac", "timesteps": 300})
+    assert sweep.run_name(short, "ab_00003").startswith("sac_custom-blind-paper-s")
