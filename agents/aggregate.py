@@ -178,7 +178,11 @@ def plot_profiles(scores: Mapping[str, np.ndarray], path: Path, seed: int = 0,
         profiles, cis = rly.get_interval_estimates(dict(scores), profile, reps=reps,
                                                    random_state=_state(seed))
     fig, ax = plt.subplots(figsize=(7, 4))
+    # rliable's palette has 10 colours: the families after the tenth are dashed, then dotted
+    styles = {name: ("solid", "dashed", "dotted")[(k // 10) % 3]
+              for k, name in enumerate(profiles)}
     plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
+                                         linestyles=styles,
                                          xlabel=r"normalised score $\tau$ = passive a_w / a_w",
                                          ylabel=r"fraction of runs x tasks > $\tau$")
     ax.legend(loc="upper right", fontsize=7)
