@@ -444,11 +444,12 @@ def _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy, m
         frac = -1.0 if res[0] < res[2] else 1.0
     lag = centre + spacing * frac
     coarse = spacing > cfg.fine_spacing
-    if abs(frac) > 0.75 or coarse:
-        new = float(round(lag)) if coarse and abs(frac) > 0.75 else lag
+    settled = abs(frac) <= 0.75
+    if coarse or not settled:  # turn fine around the vertex, or re-centre
+        new = float(round(lag)) if coarse and not settled else lag
         if 1.0 + cfg.fine_spacing <= new <= max_lag:  # the reads' rows stay in the ring
             dstate[i, _D_CENTRE] = new
-            if abs(frac) <= 0.75:
+            if settled:
                 dstate[i, _D_SPACING] = cfg.fine_spacing
             dstate[i, _D_CAND_ROWS] = 0.0
             cand[i] = 0.0
