@@ -14,7 +14,10 @@ drive draws its road class, speed and event (the recipe's ``RandomRoadWrapper`` 
 ``--road-classes``, ``--speeds``, ``--events``, ``--episodes-per-drive``) on training road
 seeds; the EvalCallback scores the policy on fixed validation roads and keeps the best
 model; the seeds of both are disjoint from those of ``python -m agents.evaluate`` (see
-:mod:`agents.training`). ``--out DIR`` receives:
+:mod:`agents.training`). A recipe's ``env_kwargs`` (the reward's weights,
+:data:`agents.hyperparams.TRAINING_ENV_KEYS`) set the training and validation envs; the
+final evaluation, like ``agents.evaluate``, scores the environment's own reward.
+``--out DIR`` receives:
 
 * ``model.zip``: the best model on the validation roads (``final_model.zip``: the last),
   with ``vecnormalize.pkl`` (``final_vecnormalize.pkl``), the observation normalisation it
@@ -395,8 +398,10 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
     extra = dict(cfg["env_kwargs"])
     if cfg.get("estimator") is not None:
         extra.setdefault("estimator", cfg["estimator"])
+    # The recipe's env_kwargs (reward weights) set the training and validation envs only.
     env_kwargs = env_kwargs_for(cfg["observation"],
-                                **{**vehicle_settings(cfg.get("vehicle", "paper")), **extra})
+                                **{**vehicle_settings(cfg.get("vehicle", "paper")), **extra,
+                                   **recipe.env_kwargs})
     n = cfg["n_envs"]
     seeds = train_seeds(cfg["seed"] + seed_offset, n)
     roads = dict(cfg["roads"])

@@ -12,9 +12,14 @@ settings, as rl-zoo3 writes them::
         - agents.training.RandomRoadWrapper:
             classes: A,B,C,D,E
             speeds: "10:30"
+      env_kwargs:
+        w_travel: 0.2
       policy_kwargs: "dict(log_std_init=-2.0, net_arch=[64, 64], squash_output=True)"
       gamma: 0.995
       ...
+
+``env_kwargs`` (rl-zoo3 passes them to ``gym.make``) may set only the reward's weights
+(:data:`TRAINING_ENV_KEYS`): a training choice, as the wrappers are.
 
 ``python -m rl_zoo3.train --algo ppo --env road_env/HalfCar-v0 --gym-packages road_env
 --conf-file hyperparams/ppo.yml`` reads the same file. :func:`load_recipe` checks every
@@ -25,13 +30,14 @@ from __future__ import annotations
 
 import ast
 import inspect
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 __all__ = ["ENV_ID", "Recipe", "load_recipe", "parse_recipe", "KNOWN_WRAPPERS", "ROADS_WRAPPER",
-           "SCALED_REWARD_WRAPPER", "FEATURES_WRAPPER"]
+           "SCALED_REWARD_WRAPPER", "FEATURES_WRAPPER", "TRAINING_ENV_KEYS"]
 
 ENV_ID = "road_env/HalfCar-v0"
 ROADS_WRAPPER = "agents.training.RandomRoadWrapper"
@@ -41,7 +47,7 @@ KNOWN_WRAPPERS = (ROADS_WRAPPER, SCALED_REWARD_WRAPPER, FEATURES_WRAPPER)
 """The ``env_wrapper`` entries train.py knows (it runs their batched equivalents)."""
 
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_wrapper",
-             "noise_type", "noise_std")
+             "env_kwargs", "noise_type", "noise_std")
 _NOT_ALGO = {"self", "policy", "env", "verbose", "seed", "device", "tensorboard_log",
              "_init_setup_model", "policy_kwargs", "action_noise", "replay_buffer_class",
              "replay_buffer_kwargs", "rollout_buffer_class", "rollout_buffer_kwargs",
@@ -51,6 +57,11 @@ _NORMALIZE_KEYS = {"norm_obs": bool, "norm_reward": bool, "gamma": float, "clip_
 _POLICY_KEYS = {"net_arch": (list, dict), "log_std_init": float, "squash_output": bool,
                 "ortho_init": bool, "use_expln": bool, "full_std": bool,
                 "activation_fn": type, "n_critics": int, "share_features_extractor": bool}
+TRAINING_ENV_KEYS = {"w_comfort": float, "w_travel": float, "w_tyre_load": float,
+                     "w_actuator": float, "termination_penalty": float}
+"""The ``env_kwargs`` a recipe may set: the reward's weights of the training and validation
+envs (:class:`road_env.config.HalfCarConfig`). The vehicle, the observation and the episode
+come from train.py's options; evaluation always scores the environment's own reward."""
 _ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU")
 # (low, high, low_open, high_open) per algorithm argument
 _RANGES: dict[str, tuple[float, float, bool, bool]] = {
@@ -80,6 +91,7 @@ class Recipe:
     normalize: dict[str, Any] | None = None
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     env_wrappers: tuple[tuple[str, dict[str, Any]], ...] = ()
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     noise: tuple[str, float] | None = None
     source: str = ""
@@ -109,6 +121,7 @@ class Recipe:
         return {"algo": self.algo, "n_envs": self.n_envs, "n_timesteps": self.n_timesteps,
                 "policy": self.policy, "normalize": self.normalize, "policy_kwargs": pk,
                 "env_wrapper": [{p: k} for p, k in self.env_wrappers],
+                "env_kwargs": self.env_kwargs,
                 "algo_kwargs": self.algo_kwargs,
                 "noise": list(self.noise) if self.noise else None, "source": self.source}
 
@@ -317,6 +330,13 @@ def parse_recipe(algo: str, entry: dict[str, Any], source: str = "") -> Recipe:
                              f"allowed: {list(KNOWN_WRAPPERS)} (optionally with a dict of "
                              "keyword arguments)")
         wrappers.append((path, dict(kwargs or {})))
+    env_kwargs = _check_mapping("env_kwargs",
+                                _literal(entry.get("env_kwargs", {}), "env_kwargs", source),
+                                TRAINING_ENV_KEYS, source, "a dict")
+    for k, v in env_kwargs.items():
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{_where(source, 'env_kwargs.' + k)} = {v!r} is out of range; "
+                             "allowed: a finite number >= 0")
     noise = None
     if "noise_type" in entry or "noise_std" in entry:
         kind = entry.get("noise_type", "normal")
@@ -330,7 +350,8 @@ def parse_recipe(algo: str, entry: dict[str, Any], source: str = "") -> Recipe:
                    for k, v in entry.items() if k in arguments}
     return Recipe(algo=algo, n_envs=n_envs, n_timesteps=int(steps), policy=policy,
                   normalize=normalize, policy_kwargs=policy_kwargs,
-                  env_wrappers=tuple(wrappers), algo_kwargs=algo_kwargs, noise=noise,
+                  env_wrappers=tuple(wrappers), env_kwargs=env_kwargs,
+                  algo_kwargs=algo_kwargs, noise=noise,
                   source=source)
 
 

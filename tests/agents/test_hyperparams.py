@@ -15,8 +15,8 @@ ROOT = Path(train.__file__).resolve().parent
 
 
 @pytest.mark.parametrize("algo, name", [("ppo", "ppo"), ("ppo", "ppo_linear"),
-                                       ("ppo", "ppo_linear_10m"), ("sac", "sac"),
-                                       ("td3", "td3")])
+                                       ("ppo", "ppo_linear_10m"), ("ppo", "ppo_linear_comfort"),
+                                       ("sac", "sac"), ("td3", "td3")])
 def test_shipped_recipes_parse_and_build_their_model(algo, name):
     recipe = load_recipe(ROOT / "hyperparams" / f"{name}.yml", algo)
     assert recipe.n_envs >= 1 and recipe.n_timesteps >= 1
@@ -48,6 +48,13 @@ def test_shipped_recipes_parse_and_build_their_model(algo, name):
     ({"policy_kwargs": "__import__('os')"}, "only literals, dict(...) and nn.<Activation>"),
     ({"env_wrapper": ["gymnasium.wrappers.ClipAction"]}, "is not allowed; allowed:"),
     ({"use_sde": "yes"}, "use_sde must be bool, got 'yes'"),
+    ({"env_kwargs": {"speed": 20.0}}, "env_kwargs: unknown key 'speed'; allowed: "
+                                      "['termination_penalty', 'w_actuator', 'w_comfort',"),
+    ({"env_kwargs": {"w_travel": "low"}}, "env_kwargs.w_travel must be float, got 'low'"),
+    ({"env_kwargs": {"w_travel": -0.2}}, "env_kwargs.w_travel = -0.2 is out of range; "
+                                         "allowed: a finite number >= 0"),
+    ({"env_kwargs": "dict(w_travel=float('nan'))"}, "only literals"),
+    ({"env_kwargs": [0.2]}, "env_kwargs must be a dict, got [0.2]"),
 ])
 def test_bad_recipe_entries_are_named(entry, message):
     with pytest.raises(ValueError) as exc:
@@ -94,3 +101,25 @@ def test_rl_zoo3_trains_from_the_shipped_recipe(tmp_path):
     runs = list((tmp_path / "ppo").glob("road_env-HalfCar-v0_*"))
     assert runs and (runs[0] / "road_env-HalfCar-v0.zip").exists()
     assert (runs[0] / "road_env-HalfCar-v0" / "vecnormalize.pkl").exists()
+
+
+def test_a_recipes_reward_weights_set_the_training_and_validation_envs_only():
+    """``env_kwargs: {w_travel: 0.2}`` reaches both envs train.py builds; the run's final
+    evaluation and agents.evaluate keep the environment's own reward (the run config's
+    env_kwargs do not carry it)."""
+    entry = {**load_recipe(ROOT / "hyperparams" / "ppo_linear.yml", "ppo").as_record()}
+    cfg = train.config_from_options({"hyperparams": "hyperparams/ppo_linear.yml",
+                                     "n_envs": 2,
+                                     "algo_kwargs": '{"env_kwargs": {"w_travel": 0.2}}'})
+    assert entry["env_kwargs"] == {}
+    recipe = train.recipe_of(cfg)
+    assert recipe.env_kwargs == {"w_travel": 0.2}
+    assert "w_travel" not in cfg["env_kwargs"]
+    venv, eval_env = train._build_envs({**cfg, "eval_episodes": 1}, recipe, seed_offset=0)
+    try:
+        assert venv.unwrapped.venv.config.w_travel == 0.2
+        assert eval_env.unwrapped.venv.config.w_travel == 0.2
+        assert venv.unwrapped.venv.config.w_comfort == 1.0
+    finally:
+        venv.close()
+        eval_env.close()
