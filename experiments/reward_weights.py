@@ -1,0 +1,138 @@
+"""``python -m experiments.reward_weights``: train.py runs scored by the criterion the
+classical controllers are tuned by, on the roads they are tuned on.
+
+The classical controllers' gains are chosen by :func:`agents.tuning.score` (the change of
+seat a_w against passive, with penalties for tyre load above +10 % and for more time beyond
+the rattle space than passive) on training-range roads (:mod:`agents.tuning`). A learned
+agent maximises its training reward instead, whose weights (``w_comfort``, ``w_travel``, ...;
+a recipe's ``env_kwargs``) set the trade it learns. This command scores agents trained with
+different weights by that same criterion on that same protocol, beside the tuned LQG and the
+added damper, so that a weight is chosen as the controllers' gains are, never on the
+held-out evaluation roads.
+
+``python -m experiments.reward_weights --vehicle passenger_car_25ms --agents RUN ...
+[--episodes 2] [--seed 0] [--episode-seconds 5] --out DIR`` writes ``results.md`` and
+``results.json`` to ``--out`` (atomically) and prints the table. Each agent is scored as
+kept by train.py (``model.zip``, the best on its validation roads).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from experiments._io import atomic_write_text
+
+REFERENCES = ("lqr", "added-damping")
+"""Tuned classical controllers scored beside the agents."""
+
+
+def _weights(agent: Any) -> dict[str, float]:
+    """The training reward's weights of an agent's recipe (the environment's where the
+    recipe sets none)."""
+    from agents.hyperparams import parse_recipe
+    from road_env.config import HalfCarConfig
+
+    recipe = parse_recipe(agent.config["algo"], agent.config.get("hyperparams", {}))
+    defaults = HalfCarConfig()
+    return {k: float(recipe.env_kwargs.get(k, getattr(defaults, k)))
+            for k in ("w_comfort", "w_travel", "w_tyre_load", "w_actuator")}
+
+
+def score_all(vehicle: str, agents: Sequence[str | Path], episodes: int = 2, seed: int = 0,
+              episode_seconds: float = 5.0) -> list[dict[str, Any]]:
+    """Rows of the table: passive, the references, then each agent."""
+    from agents.baselines import make_controller
+    from agents.evaluate import Protocol, rollout
+    from agents.statistics import paired_change, protocol_mean
+    from agents.training import TrainedAgent, vehicle_settings
+    from agents.tuning import score
+
+    protocol = Protocol(episodes=episodes, seed=seed, episode_seconds=episode_seconds,
+                        roads="training", env_kwargs=vehicle_settings(vehicle))
+    n_cells = len(protocol.cells())
+    params = protocol.env_kwargs.get("params")
+    extra = {} if params is None else {"params": params}
+    passive = rollout(make_controller("passive"), protocol, keep_traces=False)
+
+    def row(name: str, what: str, res: dict[str, Any], **more: Any) -> dict[str, Any]:
+        return {"name": name, "what": what,
+                "seat_a_w": protocol_mean(res, "seat_a_w", n_cells),
+                "d_seat_a_w": paired_change(res, passive, "seat_a_w", n_cells)[2],
+                "d_tyre_load": paired_change(res, passive, "tyre_load_rms", n_cells)[2],
+                "travel_over": protocol_mean(res, "travel_over", n_cells),
+                "return": protocol_mean(res, "return", n_cells),
+                "score": score(res, passive, n_cells), **more}
+
+    rows = [row("passive", "reference", passive)]
+    for name in REFERENCES:
+        res = rollout(make_controller(name, **extra), protocol, keep_traces=False)
+        rows.append(row(name, "tuned classical controller", res))
+    for path in agents:
+        agent = TrainedAgent(path)
+        res = rollout(agent, protocol, keep_traces=False)
+        rows.append(row(Path(path).name, agent.family, res, weights=_weights(agent)))
+    return rows
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    """The rows as a markdown table."""
+    lines = ["| run | what | w_travel | seat a_w | Δ seat a_w | Δ tyre load | over rattle "
+             "| return | tuning score |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        w = r.get("weights", {}).get("w_travel")
+        lines.append(
+            f"| {r['name']} | {r['what']} | {'' if w is None else f'{w:g}'} "
+            f"| {r['seat_a_w']:.3f} | {100 * r['d_seat_a_w']:+.1f} % "
+            f"| {100 * r['d_tyre_load']:+.1f} % | {100 * r['travel_over']:.1f} % "
+            f"| {r['return']:.1f} | {r['score']:+.3f} |")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: score the runs and write the table."""
+    from agents.training import VEHICLES
+
+    parser = argparse.ArgumentParser(prog="python -m experiments.reward_weights",
+                                     description=__doc__.split("\n\n")[0])
+    parser.add_argument("--vehicle", default="passenger_car_25ms", choices=list(VEHICLES))
+    parser.add_argument("--agents", nargs="+", required=True, help="train.py run directories")
+    parser.add_argument("--episodes", type=int, default=2, help="episodes per cell")
+    parser.add_argument("--seed", type=int, default=0, help="selects the training roads")
+    parser.add_argument("--episode-seconds", type=float, default=5.0)
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.seed < 0 or not args.episode_seconds > 0:
+        parser.error(f"--episodes must be >= 1 (got {args.episodes}), --seed >= 0 (got "
+                     f"{args.seed}), --episode-seconds > 0 (got {args.episode_seconds})")
+    for path in args.agents:
+        if not (Path(path) / "config.json").is_file():
+            parser.error(f"--agents: {path!r} is not a train.py run directory (no config.json)")
+    t0 = time.time()
+    rows = score_all(args.vehicle, args.agents, args.episodes, args.seed, args.episode_seconds)
+    command = "python -m experiments.reward_weights " + shlex.join(
+        list(sys.argv[1:] if argv is None else argv))
+    text = (f"# Runs scored by the classical controllers' tuning criterion\n\nCommand: "
+            f"`{command}`\n\nVehicle {args.vehicle}; the tuning protocol of agents.tuning "
+            f"(training-range roads, {args.episodes} episode(s) of {args.episode_seconds:g} s "
+            f"per cell, seed {args.seed}). Tuning score = Δ seat a_w + 10 max(0, Δ tyre load - "
+            f"0.1) + 10 max(0, over rattle - passive's), lower is better; return: the "
+            f"environment's own reward per episode.\n\n{table(rows)}\n")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "results.md", text)
+    atomic_write_text(out / "results.json", json.dumps(
+        {"command": command, "vehicle": args.vehicle, "rows": rows,
+         "seconds": round(time.time() - t0, 1)}, indent=1))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,46 @@
+"""experiments.reward_weights: train.py runs scored by the controllers' tuning criterion."""
+
+import json
+
+import pytest
+
+import train
+from experiments import reward_weights
+
+
+def test_runs_are_scored_with_the_weights_they_trained_on(tmp_path):
+    """A run trained with the recipe's ``env_kwargs`` w_travel 0.2 reports that weight; the
+    references are scored on the same roads (passive: no change, so a zero score; the tuned
+    LQG: a large seat a_w reduction, so a negative one)."""
+    run = tmp_path / "run"
+    assert train.main(["--hyperparams", "hyperparams/ppo_linear.yml", "--timesteps", "100",
+                       "--episode-seconds", "1", "--eval-freq", "150", "--eval-episodes", "1",
+                       "--final-eval-episodes", "0", "--no-progress", "--n-envs", "2",
+                       "--algo-kwargs", '{"n_steps": 50, "batch_size": 50, "n_epochs": 1, '
+                                        '"env_kwargs": {"w_travel": 0.2}}',
+                       "--out", str(run)]) == 0
+    out = tmp_path / "scores"
+    assert reward_weights.main(["--vehicle", "paper", "--agents", str(run), "--episodes", "1",
+                                "--episode-seconds", "1", "--out", str(out)]) == 0
+    rows = {r["name"]: r for r in json.loads((out / "results.json").read_text())["rows"]}
+    assert rows["passive"]["score"] == 0.0 and rows["passive"]["d_seat_a_w"] == 0.0
+    assert rows["lqr"]["score"] < -0.3
+    assert rows["run"]["weights"]["w_travel"] == 0.2
+    assert rows["run"]["weights"]["w_comfort"] == 1.0
+    assert "| run | ppo_linear_custom-blind | 0.2 |" in (out / "results.md").read_text()
+
+
+@pytest.mark.parametrize("argv", [["--episodes", "0"], ["--seed", "-1"],
+                                  ["--episode-seconds", "0"], ["--vehicle", "tank"]])
+def test_bad_arguments_are_refused(argv, tmp_path):
+    with pytest.raises(SystemExit):
+        reward_weights.main([*argv, "--agents", "agents/shipped/paper/ppo-blind-s0",
+                             "--out", str(tmp_path / "x")])
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_directory_without_a_run_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        reward_weights.main(["--agents", str(tmp_path), "--out", str(tmp_path / "x")])
+    assert "is not a train.py run directory" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
