@@ -240,7 +240,7 @@ def test_env_estimated_observation_with_the_estimator():
 def test_iv_admissibility_follows_the_wheel_equation_of_motion():
     """The IV solution is kept only with the signs of m_w/k_w, -k_b/k_w, 1/k_w per corner
     and an a_1 no smaller than least squares' (attenuation bias); else least squares."""
-    from estimators.online import _admissible
+    from estimators.online_kernel import _admissible
 
     corner = [P.m_w1 / P.k_w1, -P.k_b1 / P.k_w1, -P.b_b1 / P.k_w1, 1.0 / P.k_w1]
     good = np.array(corner + corner)
