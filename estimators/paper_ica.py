@@ -28,9 +28,10 @@ cross-correlation of the two estimates over the window (the method of
 
 Cost: one compiled kernel (:mod:`estimators.paper_ica_kernel`) per
 :meth:`PaperICAEstimator.update` checks the batch, stores the samples, demixes them, reads
-the previews and lists the members due for a solve. The due members' windows are whitened by one stacked SVD (numpy's, so the whitening and its signs
-are those of :class:`~estimators.robustica.RobustICA`), then a second kernel runs, per
-member, the RobustICA iterations of the real two-channel case, the ambiguity rule and the
+the previews and lists the members due for a solve. The due members' windows are whitened
+by one stacked SVD (numpy's, so the whitening and its signs are those of
+:class:`~estimators.robustica.RobustICA`), then a second kernel runs, per member, the
+RobustICA iterations of the real two-channel case, the ambiguity rule and the
 delay estimate (the band-pass by the same second-order sections and odd-extended
 forward-backward filtering as :func:`estimators.metrics.bandpass`, the cross-correlation
 directly over the searched lags). The results equal those of :class:`RobustICA`,
