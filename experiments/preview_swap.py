@@ -1,0 +1,166 @@
+"""``python -m experiments.preview_swap``: the estimated-preview agents of a family driven
+with the true rear preview in place of their estimate.
+
+The estimated agents of a family score worse than its blind ones on the evaluation
+protocol. This asks whether their policy or their input is the cause: the same agents, on
+the same held-out roads, are given the oracle observation's rear-preview entries (the true
+rear road ahead, the same layout: the estimated observation is the oracle's without its
+front-preview entries, :func:`road_env.observation.observation_layout`) instead of the
+estimate. If they then drive as the family's oracle agents do, what they learned is sound
+and the estimate's error is what costs them; if not, the training is.
+
+``python -m experiments.preview_swap --vehicle V [--family ppo_linear_comfort] [--episodes 5]
+[--seed 0] [--episode-seconds 10] --out DIR`` runs the shipped agents of
+``agents/shipped/V/<family>-{blind,oracle,estimated}-s*``; writes ``results.md`` and
+``results.json`` to ``--out`` (atomically) and prints the table: per road class, seat a_w
+and actuator force RMS, means over the cells and the family's seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments._io import atomic_write_text
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = ROOT / "agents" / "shipped"
+
+
+class TruePreview:
+    """An ``"estimated"`` agent run on the ``"oracle"`` observation: its own entries taken
+    from it, so the rear-preview entries it reads are the true road's."""
+
+    estimator = None
+    observation = "oracle"
+
+    def __init__(self, agent: Any) -> None:
+        from road_env.observation import observation_layout
+
+        if agent.observation != "estimated":
+            raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation; "
+                             "TruePreview takes an 'estimated' agent")
+        own = observation_layout("estimated", agent.preview_steps, agent.actuation)
+        oracle = observation_layout("oracle", agent.preview_steps, agent.actuation)
+        if [n for n, *_ in oracle[:len(own)]] != [n for n, *_ in own]:
+            raise ValueError("the estimated observation is not the start of the oracle one")
+        self.agent, self.n = agent, len(own)
+        self.actuation, self.name = agent.actuation, agent.name
+
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        return self.agent.predict(np.asarray(observation)[..., :self.n], state=state,
+                                  episode_start=episode_start, deterministic=deterministic)
+
+
+def _summary(results: Sequence[dict[str, Any]], classes: np.ndarray) -> dict[str, Any]:
+    """Per class and overall: mean seat a_w and force RMS over the cells and the runs."""
+    out: dict[str, Any] = {}
+    for key in [*sorted(set(classes.tolist())), "all"]:
+        vals = {m: [] for m in ("seat_a_w", "force_rms")}
+        for res in results:
+            sel = (np.ones_like(res["cell"], dtype=bool) if key == "all"
+                   else np.isin(res["cell"], np.flatnonzero(classes == key)))
+            for m in vals:
+                vals[m].append(float(np.nanmean(res["metrics"][m][sel])))
+        out[key] = {m: float(np.mean(v)) for m, v in vals.items()}
+    return out
+
+
+def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
+        episode_seconds: float = 10.0) -> list[dict[str, Any]]:
+    """Rows: passive, the family's blind and oracle agents, its estimated agents, and the
+    estimated agents with the true preview."""
+    from agents.baselines import make_controller
+    from agents.evaluate import Protocol, rollout
+    from agents.training import TrainedAgent, vehicle_settings
+
+    protocol = Protocol(episodes=episodes, seed=seed, episode_seconds=episode_seconds,
+                        env_kwargs=vehicle_settings(vehicle))
+    classes = np.array([c[0] for c in protocol.cells()])
+    rows = [{"name": "passive", "what": "reference", "runs": 1,
+             **_summary([rollout(make_controller("passive"), protocol, keep_traces=False)],
+                        classes)}]
+    for mode, what in (("blind", "the family's blind agents"),
+                       ("oracle", "the family's oracle agents (true preview)"),
+                       ("estimated", "the family's estimated agents (their estimate)"),
+                       ("estimated", "the same agents given the true rear preview")):
+        dirs = sorted((SHIPPED / vehicle).glob(f"{family}-{mode}-s*"))
+        if not dirs:
+            raise ValueError(f"no shipped {family}-{mode} agents for {vehicle!r} in "
+                             f"{SHIPPED / vehicle}")
+        swap = what.startswith("the same")
+        results = []
+        for d in dirs:
+            agent = TrainedAgent(d)
+            results.append(rollout(TruePreview(agent) if swap else agent, protocol,
+                                   keep_traces=False))
+        name = f"{family}-{mode}" + (" given the true preview" if swap else "")
+        rows.append({"name": name, "what": what, "runs": len(dirs),
+                     **_summary(results, classes)})
+    return rows
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    """Markdown table of the rows."""
+    keys = [k for k in rows[0] if k not in ("name", "what", "runs")]
+    head = "| agents | runs | " + " | ".join(
+        f"{'all' if k == 'all' else 'class ' + k} a_w / force" for k in keys) + " |"
+    lines = [head, "|---|---|" + "---|" * len(keys)]
+    for r in rows:
+        cells = " | ".join(f"{r[k]['seat_a_w']:.3f} / {r[k]['force_rms']:.0f} N" for k in keys)
+        lines.append(f"| {r['name']} | {r['runs']} | {cells} |")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line."""
+    from agents.training import VEHICLES
+
+    parser = argparse.ArgumentParser(prog="python -m experiments.preview_swap",
+                                     description=__doc__.split("\n\n")[0])
+    parser.add_argument("--vehicle", default="passenger_car_25ms", choices=list(VEHICLES))
+    parser.add_argument("--family", default="ppo_linear_comfort",
+                        help="recipe of the shipped agents (<family>-<mode>-s<seed>)")
+    parser.add_argument("--episodes", type=int, default=5, help="episodes per cell")
+    parser.add_argument("--seed", type=int, default=0, help="selects the held-out roads")
+    parser.add_argument("--episode-seconds", type=float, default=10.0)
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.seed < 0 or not args.episode_seconds > 0:
+        parser.error(f"--episodes must be >= 1 (got {args.episodes}), --seed >= 0 (got "
+                     f"{args.seed}), --episode-seconds > 0 (got {args.episode_seconds})")
+    for mode in ("blind", "oracle", "estimated"):
+        if not list((SHIPPED / args.vehicle).glob(f"{args.family}-{mode}-s*")):
+            parser.error(f"--family {args.family!r}: no shipped {args.family}-{mode}-s* "
+                         f"agents for {args.vehicle}")
+    t0 = time.time()
+    rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds)
+    command = "python -m experiments.preview_swap " + shlex.join(
+        list(sys.argv[1:] if argv is None else argv))
+    text = (f"# Estimated-preview agents given the true preview\n\nCommand: `{command}`\n\n"
+            f"Vehicle {args.vehicle}; the evaluation protocol's held-out roads "
+            f"({args.episodes} episode(s) of {args.episode_seconds:g} s per cell, seed "
+            f"{args.seed}); seat a_w [m/s^2] and actuator force RMS, means over the cells "
+            f"and the runs.\n\n{table(rows)}\n")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "results.md", text)
+    atomic_write_text(out / "results.json", json.dumps(
+        {"command": command, "vehicle": args.vehicle, "family": args.family, "rows": rows,
+         "seconds": round(time.time() - t0, 1)}, indent=1))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
