@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import io
+import json
+from pathlib import Path
 from typing import Any
 
 from agents.training import write_bytes_atomic as atomic_write
 from agents.training import write_text_atomic as atomic_write_text
 
-__all__ = ["atomic_write", "atomic_write_text", "figure_bytes"]
+__all__ = ["atomic_write", "atomic_write_text", "figure_bytes", "write_report"]
 
 
 def figure_bytes(fig: Any) -> bytes:
@@ -16,3 +18,11 @@ def figure_bytes(fig: Any) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     return buf.getvalue()
+
+
+def write_report(out: Path, text: str, record: dict[str, Any]) -> None:
+    """``out/results.md`` (``text``) and ``out/results.json`` (``record``), each written
+    atomically; ``out`` is created if missing."""
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "results.md", text)
+    atomic_write_text(out / "results.json", json.dumps(record, indent=1))

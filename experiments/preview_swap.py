@@ -19,7 +19,6 @@ and actuator force RMS, means over the cells and the family's seeds.
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
@@ -29,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments._io import atomic_write_text
+from experiments._io import write_report
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "agents" / "shipped"
@@ -152,12 +151,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"({args.episodes} episode(s) of {args.episode_seconds:g} s per cell, seed "
             f"{args.seed}); seat a_w [m/s^2] and actuator force RMS, means over the cells "
             f"and the runs.\n\n{table(rows)}\n")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "results.md", text)
-    atomic_write_text(out / "results.json", json.dumps(
-        {"command": command, "vehicle": args.vehicle, "family": args.family, "rows": rows,
-         "seconds": round(time.time() - t0, 1)}, indent=1))
+    write_report(Path(args.out), text,
+                 {"command": command, "vehicle": args.vehicle, "family": args.family,
+                  "rows": rows, "seconds": round(time.time() - t0, 1)})
     print(text)
     return 0
 

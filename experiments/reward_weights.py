@@ -19,7 +19,6 @@ kept by train.py (``model.zip``, the best on its validation roads).
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
@@ -27,7 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from experiments._io import atomic_write_text
+from experiments._io import write_report
 
 REFERENCES = ("lqr", "added-damping")
 """Tuned classical controllers scored beside the agents."""
@@ -124,12 +123,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"per cell, seed {args.seed}). Tuning score = Δ seat a_w + 10 max(0, Δ tyre load - "
             f"0.1) + 10 max(0, over rattle - passive's), lower is better; return: the "
             f"environment's own reward per episode.\n\n{table(rows)}\n")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "results.md", text)
-    atomic_write_text(out / "results.json", json.dumps(
-        {"command": command, "vehicle": args.vehicle, "rows": rows,
-         "seconds": round(time.time() - t0, 1)}, indent=1))
+    write_report(Path(args.out), text,
+                 {"command": command, "vehicle": args.vehicle, "rows": rows,
+                  "seconds": round(time.time() - t0, 1)})
     print(text)
     return 0
 
