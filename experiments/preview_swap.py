@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments._cli import add_protocol_arguments, check_protocol_arguments
 from experiments._io import write_report
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -123,21 +124,13 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line."""
-    from agents.training import VEHICLES
-
     parser = argparse.ArgumentParser(prog="python -m experiments.preview_swap",
                                      description=__doc__.split("\n\n")[0])
-    parser.add_argument("--vehicle", default="passenger_car_25ms", choices=list(VEHICLES))
     parser.add_argument("--family", default="ppo_linear_comfort",
                         help="recipe of the shipped agents (<family>-<mode>-s<seed>)")
-    parser.add_argument("--episodes", type=int, default=5, help="episodes per cell")
-    parser.add_argument("--seed", type=int, default=0, help="selects the held-out roads")
-    parser.add_argument("--episode-seconds", type=float, default=10.0)
-    parser.add_argument("--out", required=True)
+    add_protocol_arguments(parser, episodes=5, episode_seconds=10.0, roads="held-out roads")
     args = parser.parse_args(argv)
-    if args.episodes < 1 or args.seed < 0 or not args.episode_seconds > 0:
-        parser.error(f"--episodes must be >= 1 (got {args.episodes}), --seed >= 0 (got "
-                     f"{args.seed}), --episode-seconds > 0 (got {args.episode_seconds})")
+    check_protocol_arguments(parser, args)
     for mode in ("blind", "oracle", "estimated"):
         if not list((SHIPPED / args.vehicle).glob(f"{args.family}-{mode}-s*")):
             parser.error(f"--family {args.family!r}: no shipped {args.family}-{mode}-s* "

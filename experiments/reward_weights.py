@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from experiments._cli import add_protocol_arguments, check_protocol_arguments
 from experiments._io import write_report
 
 REFERENCES = ("lqr", "added-damping")
@@ -96,20 +97,12 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: score the runs and write the table."""
-    from agents.training import VEHICLES
-
     parser = argparse.ArgumentParser(prog="python -m experiments.reward_weights",
                                      description=__doc__.split("\n\n")[0])
-    parser.add_argument("--vehicle", default="passenger_car_25ms", choices=list(VEHICLES))
     parser.add_argument("--agents", nargs="+", required=True, help="train.py run directories")
-    parser.add_argument("--episodes", type=int, default=2, help="episodes per cell")
-    parser.add_argument("--seed", type=int, default=0, help="selects the training roads")
-    parser.add_argument("--episode-seconds", type=float, default=5.0)
-    parser.add_argument("--out", required=True)
+    add_protocol_arguments(parser, episodes=2, episode_seconds=5.0, roads="training roads")
     args = parser.parse_args(argv)
-    if args.episodes < 1 or args.seed < 0 or not args.episode_seconds > 0:
-        parser.error(f"--episodes must be >= 1 (got {args.episodes}), --seed >= 0 (got "
-                     f"{args.seed}), --episode-seconds > 0 (got {args.episode_seconds})")
+    check_protocol_arguments(parser, args)
     for path in args.agents:
         if not (Path(path) / "config.json").is_file():
             parser.error(f"--agents: {path!r} is not a train.py run directory (no config.json)")
