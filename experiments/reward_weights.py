@@ -31,6 +31,8 @@ from experiments._io import write_report
 
 REFERENCES = ("lqr", "added-damping")
 """Tuned classical controllers scored beside the agents."""
+WEIGHTS = ("w_comfort", "w_travel", "w_tyre_load", "w_actuator")
+"""The training reward's weights a run reports."""
 
 
 def _weights(agent: Any) -> dict[str, float]:
@@ -42,7 +44,7 @@ def _weights(agent: Any) -> dict[str, float]:
     recipe = parse_recipe(agent.config["algo"], agent.config.get("hyperparams", {}))
     defaults = HalfCarConfig()
     return {k: float(recipe.env_kwargs.get(k, getattr(defaults, k)))
-            for k in ("w_comfort", "w_travel", "w_tyre_load", "w_actuator")}
+            for k in WEIGHTS}
 
 
 def score_all(vehicle: str, agents: Sequence[str | Path], episodes: int = 2, seed: int = 0,
@@ -82,14 +84,22 @@ def score_all(vehicle: str, agents: Sequence[str | Path], episodes: int = 2, see
 
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
-    """The rows as a markdown table."""
-    lines = ["| run | what | w_travel | seat a_w | Δ seat a_w | Δ tyre load | over rattle "
-             "| return | tuning score |", "|---|---|---|---|---|---|---|---|---|"]
+    """The rows as a markdown table, with a column for each weight that some run trained
+    with at another value than the environment's."""
+    from road_env.config import HalfCarConfig
+
+    defaults = HalfCarConfig()
+    shown = [k for k in WEIGHTS
+             if any(r["weights"][k] != getattr(defaults, k) for r in rows if "weights" in r)]
+    lines = ["| run | what | " + "".join(f"{k} | " for k in shown)
+             + "seat a_w | Δ seat a_w | Δ tyre load | over rattle | return | tuning score |",
+             "|---|---|" + "---|" * len(shown) + "---|---|---|---|---|---|"]
     for r in rows:
-        w = r.get("weights", {}).get("w_travel")
+        weights = "".join(f"{r['weights'][k]:g} | " if "weights" in r else " | "
+                          for k in shown)
         lines.append(
-            f"| {r['name']} | {r['what']} | {'' if w is None else f'{w:g}'} "
-            f"| {r['seat_a_w']:.3f} | {100 * r['d_seat_a_w']:+.1f} % "
+            f"| {r['name']} | {r['what']} | {weights}"
+            f"{r['seat_a_w']:.3f} | {100 * r['d_seat_a_w']:+.1f} % "
             f"| {100 * r['d_tyre_load']:+.1f} % | {100 * r['travel_over']:.1f} % "
             f"| {r['return']:.1f} | {r['score']:+.3f} |")
     return "\n".join(lines)

@@ -27,7 +27,10 @@ def test_runs_are_scored_with_the_weights_they_trained_on(tmp_path):
     assert rows["lqr"]["score"] < -0.3
     assert rows["run"]["weights"]["w_travel"] == 0.2
     assert rows["run"]["weights"]["w_comfort"] == 1.0
-    assert "| run | ppo_linear_custom-blind | 0.2 |" in (out / "results.md").read_text()
+    text = (out / "results.md").read_text()
+    assert "| run | what | w_travel | seat a_w |" in text  # the one weight set away from 1
+    assert "| run | ppo_linear_custom-blind | 0.2 |" in text
+    assert "| passive | reference |  |" in text
 
 
 @pytest.mark.parametrize("argv", [["--episodes", "0"], ["--seed", "-1"],
