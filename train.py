@@ -511,6 +511,7 @@ def train(cfg: dict[str, Any], out: Path, resume: bool, progress: bool,
 def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
     """Evaluate the trained agent (and the classical controllers and shipped agents)."""
     from agents.evaluate import (
+        EVALUATION_BURN_IN_SECONDS,
         Protocol,
         default_controllers,
         evaluate,
@@ -528,7 +529,8 @@ def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
     agent = resolve_controllers([str(out)], env, vehicle)
     controllers = {**controllers, **{f"this run ({k})": v for k, v in agent.items()}}
     protocol = Protocol(episodes=cfg["final_eval_episodes"], seed=cfg["eval_seed"],
-                        episode_seconds=cfg["episode_seconds"], env_kwargs=env,
+                        episode_seconds=cfg["episode_seconds"],
+                        burn_in_seconds=EVALUATION_BURN_IN_SECONDS, env_kwargs=env,
                         vehicle=vehicle)
     results = evaluate(controllers, protocol)
     cmd = (f"python -m agents.evaluate --controllers {','.join(n for n in controllers)} "

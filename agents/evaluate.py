@@ -10,8 +10,10 @@ metrics use each episode's vehicle.
 
 Protocol. Road classes A, C, E x speeds 10, 20, 30 m/s x events none, bump, pothole (the
 event's defaults of ``road_env``: 5 cm high, 0.5 m long, reached by the front wheel 2 s into
-the scored window) = 27 cells, ``K`` episodes per cell (10 s scored after 10 s of burn-in
-driven by the same controller, see :class:`Protocol`), each on its own road seed from the
+the scored window) = 27 cells, ``K`` episodes per cell (10 s scored after 20 s of burn-in
+driven by the same controller from rest, see :class:`Protocol` and
+:data:`EVALUATION_BURN_IN_SECONDS`; ``--warmup-seconds 10`` drives the registered id's
+passive warm-up first), each on its own road seed from the
 evaluation
 range of :mod:`agents.training` (disjoint from every training and validation seed); the
 seed ``S`` selects them. Every controller sees the same roads (same seeds, same options).
@@ -72,10 +74,18 @@ from agents.training import (
     tuning_seeds,
     vehicle_settings,
 )
-from road_env.config import ACTUATIONS, REGISTERED_MEASUREMENT
+from road_env.config import ACTUATIONS, REGISTERED_KWARGS, REGISTERED_MEASUREMENT
 from road_env.estimator import resolve_estimator as estimator_factory
 from road_env.layout import DOF, N_DOF
 from road_env.validation import check_choice, check_positive
+
+EVALUATION_BURN_IN_SECONDS = 20.0
+"""The evaluation command's burn-in (s): the online road estimator's 10 s warm-up, then the
+5 s its preview takes to settle under a policy that drives on it from rest (measured:
+``docs/evaluation.md``, The start of the drive), with 5 s of margin."""
+REGISTERED_WARMUP_SECONDS = REGISTERED_KWARGS["warmup_seconds"]
+"""The registered id's passive warm-up drive (s), on which the learned agents train: the
+evaluation command's ``--warmup-seconds`` for that condition (its default is 0, from rest)."""
 
 __all__ = [
     "Protocol",
@@ -117,10 +127,20 @@ class Protocol:
         Episode length (s).
     burn_in_seconds : float
         Driving before the scored window (s), every controller alike and under its own
-        control: each episode runs ``burn_in_seconds + episode_seconds`` from rest and only
-        the last ``episode_seconds`` are scored, so no controller is scored on its filters'
-        start-up or the car's start from rest, and the online road estimator (10 s warm-up)
-        is ready when scoring starts. Events happen ``EVENT_TIME`` s into the scored window.
+        control: each episode runs ``burn_in_seconds + episode_seconds`` and only the last
+        ``episode_seconds`` are scored, so no controller is scored on its filters' start-up.
+        Events happen ``EVENT_TIME`` s into the scored window. The default, 10 s, is the
+        tuning protocol's (:mod:`agents.tuning`); the evaluation command uses
+        :data:`EVALUATION_BURN_IN_SECONDS`.
+    warmup_seconds : float
+        The environment's passive drive before the episode (``HalfCarConfig.warmup_seconds``):
+        0 (the default) starts each episode from rest, every controller running with the
+        car from its start; :data:`REGISTERED_WARMUP_SECONDS` drives the registered id's
+        warm-up first, the start the learned agents train on, on which the online road
+        estimator identifies the car before any controller acts. The two differ for the
+        estimated preview (from rest, the estimator identifies the car while the controller
+        drives on its estimate) and for LQG (started mid-drive, its Kalman filter's slowest
+        error modes take minutes to forget the start): ``docs/evaluation.md``.
     env_kwargs : dict
         Further ``HalfCarConfig`` arguments (e.g. ``actuation``). The measurement is the
         registered id's (:data:`road_env.config.REGISTERED_MEASUREMENT`: sensor noise x1,
@@ -141,6 +161,7 @@ class Protocol:
     seed: int = 0
     episode_seconds: float = 10.0
     burn_in_seconds: float = 10.0
+    warmup_seconds: float = 0.0
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     roads: str = "evaluation"
     vehicle: str = "paper"
@@ -208,6 +229,10 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
     seeds, options, cell_idx = protocol.members()
     n = len(seeds)
     kwargs = {**protocol.env_kwargs, **protocol.measurement()}
+    if "warmup_seconds" in kwargs:
+        raise ValueError("set the protocol's warm-up by Protocol.warmup_seconds, not "
+                         f"env_kwargs (got warmup_seconds={kwargs['warmup_seconds']!r})")
+    kwargs["warmup_seconds"] = protocol.warmup_seconds
     cfg = HalfCarConfig(observation=mode, estimator=getattr(policy, "estimator", None),
                         episode_seconds=protocol.burn_in_seconds + protocol.episode_seconds,
                         **kwargs)
@@ -372,6 +397,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--speeds", default="10,20,30")
     parser.add_argument("--events", default="none,bump,pothole")
     parser.add_argument("--episode-seconds", type=float, default=10.0)
+    parser.add_argument("--burn-in-seconds", type=float, default=EVALUATION_BURN_IN_SECONDS,
+                        help="driving under the controller before the scored window (s)")
+    parser.add_argument("--warmup-seconds", type=float, default=0.0,
+                        help="passive drive before each episode's burn-in (s; default 0, "
+                             f"from rest; the registered id's, on which the agents train: "
+                             f"{REGISTERED_WARMUP_SECONDS:g})")
     parser.add_argument("--actuation", default="active",
                         help="\"active\" or \"semi_active\" (the semi-active controllers)")
     parser.add_argument("--vehicle", default="paper", choices=VEHICLES,
@@ -408,6 +439,10 @@ def protocol_from_args(args: argparse.Namespace) -> Protocol:
     if kind != "list":
         raise ValueError(f"--speeds must be a comma list for evaluation, got {args.speeds!r}")
     check_positive("--episode-seconds", args.episode_seconds, "s")
+    if not (math.isfinite(args.burn_in_seconds) and args.burn_in_seconds >= 0):
+        raise ValueError(f"--burn-in-seconds must be >= 0, got {args.burn_in_seconds}")
+    if not (math.isfinite(args.warmup_seconds) and args.warmup_seconds >= 0):
+        raise ValueError(f"--warmup-seconds must be >= 0, got {args.warmup_seconds}")
     env_kwargs: dict[str, Any] = {
         "actuation": check_choice("--actuation", args.actuation, ACTUATIONS),
         **vehicle_settings(args.vehicle)}
@@ -418,7 +453,9 @@ def protocol_from_args(args: argparse.Namespace) -> Protocol:
     return Protocol(classes=tuple(parse_road_classes(args.classes)), speeds=tuple(speeds),
                     events=tuple(parse_events(args.events)), episodes=args.episodes,
                     seed=args.seed, episode_seconds=args.episode_seconds,
-                    env_kwargs=env_kwargs, vehicle=args.vehicle)
+                    burn_in_seconds=args.burn_in_seconds,
+                    warmup_seconds=args.warmup_seconds, env_kwargs=env_kwargs,
+                    vehicle=args.vehicle)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -158,11 +158,14 @@ def format_table(results: dict[str, dict[str, Any]], protocol: Protocol) -> str:
     n_cells = len(protocol.cells())
     comps = compare(results, protocol)
     m = protocol.measurement()
+    start = (f"a {protocol.warmup_seconds:g} s passive warm-up drive and "
+             if protocol.warmup_seconds > 0 else "")
     lines = [
         f"Protocol: classes {','.join(protocol.classes)}, speeds "
         f"{','.join(f'{s:g}' for s in protocol.speeds)} m/s, events {','.join(protocol.events)}; "
-        f"{protocol.episodes} episode(s) of {protocol.episode_seconds:g} s per cell, "
-        f"evaluation seed {protocol.seed}; sensor noise x{m['sensor_noise']:g}, measured "
+        f"{protocol.episodes} episode(s) of {protocol.episode_seconds:g} s per cell, scored "
+        f"after {start}{protocol.burn_in_seconds:g} s under the controller; evaluation seed "
+        f"{protocol.seed}; sensor noise x{m['sensor_noise']:g}, measured "
         f"speed with a per-drive bias within +-{100 * m['speed_bias_range']:g} % and "
         f"{100 * m['speed_noise']:g} % noise per step; mean over cells (95 % CI).",
         "",

@@ -19,6 +19,7 @@ and actuator force RMS, means over the cells and the family's seeds.
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import sys
 import time
@@ -77,14 +78,18 @@ def _summary(results: Sequence[dict[str, Any]], classes: np.ndarray) -> dict[str
 
 
 def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
-        episode_seconds: float = 10.0) -> list[dict[str, Any]]:
+        episode_seconds: float = 10.0, burn_in_seconds: float | None = None,
+        warmup_seconds: float = 0.0) -> list[dict[str, Any]]:
     """Rows: passive, the family's blind and oracle agents, its estimated agents, and the
-    estimated agents with the true preview."""
+    estimated agents with the true preview; ``burn_in_seconds`` (default: the evaluation
+    command's) and ``warmup_seconds`` as in :class:`agents.evaluate.Protocol`."""
     from agents.baselines import make_controller
-    from agents.evaluate import Protocol, rollout
+    from agents.evaluate import EVALUATION_BURN_IN_SECONDS, Protocol, rollout
     from agents.training import TrainedAgent, vehicle_settings
 
+    burn = EVALUATION_BURN_IN_SECONDS if burn_in_seconds is None else burn_in_seconds
     protocol = Protocol(episodes=episodes, seed=seed, episode_seconds=episode_seconds,
+                        burn_in_seconds=burn, warmup_seconds=warmup_seconds,
                         env_kwargs=vehicle_settings(vehicle))
     classes = np.array([c[0] for c in protocol.cells()])
     rows = [{"name": "passive", "what": "reference", "runs": 1,
@@ -129,21 +134,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--family", default="ppo_linear_comfort",
                         help="recipe of the shipped agents (<family>-<mode>-s<seed>)")
     add_protocol_arguments(parser, episodes=5, episode_seconds=10.0, roads="held-out roads")
+    parser.add_argument("--burn-in-seconds", type=float, default=None,
+                        help="driving under the controller before the scored window (s; "
+                             "default: agents.evaluate's)")
+    parser.add_argument("--warmup-seconds", type=float, default=0.0,
+                        help="passive drive before each episode's burn-in (s; default 0, "
+                             "from rest, as agents.evaluate)")
     args = parser.parse_args(argv)
     check_protocol_arguments(parser, args)
+    for name in ("burn_in_seconds", "warmup_seconds"):
+        value = getattr(args, name)
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            parser.error(f"--{name.replace('_', '-')} must be >= 0, got {value}")
     for mode in ("blind", "oracle", "estimated"):
         if not list((SHIPPED / args.vehicle).glob(f"{args.family}-{mode}-s*")):
             parser.error(f"--family {args.family!r}: no shipped {args.family}-{mode}-s* "
                          f"agents for {args.vehicle}")
+    from agents.evaluate import EVALUATION_BURN_IN_SECONDS
+
+    burn = EVALUATION_BURN_IN_SECONDS if args.burn_in_seconds is None else args.burn_in_seconds
+    warm = (f"a {args.warmup_seconds:g} s passive warm-up drive and "
+            if args.warmup_seconds > 0 else "")
     t0 = time.time()
-    rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds)
+    rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds,
+               args.burn_in_seconds, args.warmup_seconds)
     command = "python -m experiments.preview_swap " + shlex.join(
         list(sys.argv[1:] if argv is None else argv))
     text = (f"# Estimated-preview agents given the true preview\n\nCommand: `{command}`\n\n"
             f"Vehicle {args.vehicle}; the evaluation protocol's held-out roads "
             f"({args.episodes} episode(s) of {args.episode_seconds:g} s per cell, seed "
-            f"{args.seed}); seat a_w [m/s^2] and actuator force RMS, means over the cells "
-            f"and the runs.\n\n{table(rows)}\n")
+            f"{args.seed}; scored after {warm}{burn:g} s under the controller); seat a_w "
+            f"[m/s^2] and actuator force RMS, means over the cells and the runs.\n\n"
+            f"{table(rows)}\n")
     write_report(Path(args.out), text,
                  {"command": command, "vehicle": args.vehicle, "family": args.family,
                   "rows": rows, "seconds": round(time.time() - t0, 1)})

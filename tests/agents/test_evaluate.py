@@ -10,7 +10,7 @@ from agents.baselines import CONTROLLERS, SEMI_ACTIVE_CONTROLLERS, make_controll
 from agents.evaluate import Protocol, main, rollout
 
 SHORT = ["--episodes", "1", "--classes", "A", "--speeds", "20", "--events", "none,bump",
-         "--episode-seconds", "1"]
+         "--episode-seconds", "1", "--burn-in-seconds", "2"]
 
 
 def test_every_controller_one_short_episode(tmp_path, capsys):
@@ -130,3 +130,41 @@ def test_learned_families_group_by_recipe_and_mode():
                    "ppo_linear": {"blind": "ppo_linear-blind",
                                   "estimated": "ppo_linear-estimated"},
                    "sac": {"blind": "sac-blind"}}
+
+
+def test_the_warm_up_is_a_passive_drive_before_the_burn_in():
+    """A 1 s warm-up then 0.5 s of burn-in is, for the passive car, the same drive as 1.5 s
+    of burn-in from rest (the same road, the event at the same place); a controller that acts
+    drives the first second differently."""
+    cell = {"classes": ("C",), "speeds": (20.0,), "events": ("bump",), "episodes": 2,
+            "episode_seconds": 0.5}
+    warm = Protocol(**cell, warmup_seconds=1.0, burn_in_seconds=0.5)
+    rest = Protocol(**cell, warmup_seconds=0.0, burn_in_seconds=1.5)
+    for name, same in (("passive", True), ("hybrid", False)):
+        a = rollout(make_controller(name), warm)["metrics"]
+        b = rollout(make_controller(name), rest)["metrics"]
+        assert (a["seat_a_w"] == b["seat_a_w"]).all() == same
+        assert (a["travel_max"] == b["travel_max"]).all() == same
+
+
+def test_the_command_starts_from_rest_or_after_the_registered_warm_up(tmp_path, capsys):
+    from agents.evaluate import EVALUATION_BURN_IN_SECONDS, build_parser
+    from road_env.config import REGISTERED_KWARGS
+
+    defaults = build_parser().parse_args([])
+    assert (defaults.burn_in_seconds, defaults.warmup_seconds) == (EVALUATION_BURN_IN_SECONDS,
+                                                                    0.0)
+    args = ["--out", str(tmp_path), "--no-plots", "--controllers", "passive", *SHORT]
+    assert main(args) == 0
+    assert "scored after 2 s under the controller;" in (tmp_path / "results.md").read_text()
+    warm = REGISTERED_KWARGS["warmup_seconds"]
+    assert main([*args, "--warmup-seconds", f"{warm:g}"]) == 0
+    assert f"scored after a {warm:g} s passive warm-up drive and 2 s under the controller" in (
+        tmp_path / "results.md").read_text()
+    for flag in ("--warmup-seconds", "--burn-in-seconds"):
+        with pytest.raises(SystemExit):
+            main([*args, flag, "-1"])
+        assert f"{flag} must be >= 0, got -1.0" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="Protocol.warmup_seconds, not env_kwargs"):
+        rollout(make_controller("passive"),
+                Protocol(episodes=1, episode_seconds=0.1, env_kwargs={"warmup_seconds": 1.0}))

@@ -40,7 +40,8 @@ def test_the_table_holds_every_group_of_the_family(tmp_path):
 
 
 @pytest.mark.parametrize("argv", [["--episodes", "0"], ["--episode-seconds", "0"],
-                                  ["--family", "no_such_recipe"], ["--vehicle", "tank"]])
+                                  ["--family", "no_such_recipe"], ["--vehicle", "tank"],
+                                  ["--warmup-seconds", "-1"], ["--burn-in-seconds", "-1"]])
 def test_bad_arguments_are_refused(argv, tmp_path):
     with pytest.raises(SystemExit):
         preview_swap.main([*argv, "--out", str(tmp_path / "x")])
