@@ -29,14 +29,16 @@ def test_the_agent_reads_the_oracle_observations_own_entries():
 def test_the_table_holds_every_group_of_the_family(tmp_path):
     out = tmp_path / "swap"
     assert preview_swap.main(["--vehicle", "passenger_car_25ms", "--episodes", "1",
-                              "--episode-seconds", "1", "--out", str(out)]) == 0
+                              "--episode-seconds", "1", "--burn-in-seconds", "10",
+                              "--out", str(out)]) == 0
     rows = json.loads((out / "results.json").read_text())["rows"]
     assert [r["name"] for r in rows] == [
         "passive", "ppo_linear_comfort-blind", "ppo_linear_comfort-oracle",
         "ppo_linear_comfort-estimated", "ppo_linear_comfort-estimated given the true preview"]
     assert rows[0]["all"]["force_rms"] == 0.0 and all(r["runs"] == 5 for r in rows[1:])
-    assert "| ppo_linear_comfort-estimated given the true preview | 5 |" in (
-        out / "results.md").read_text()
+    text = (out / "results.md").read_text()
+    assert "| ppo_linear_comfort-estimated given the true preview | 5 |" in text
+    assert "scored after 10 s under the controller" in text
 
 
 @pytest.mark.parametrize("argv", [["--episodes", "0"], ["--episode-seconds", "0"],
