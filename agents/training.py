@@ -521,7 +521,7 @@ class TrainedAgent:
         self.observation, self.estimator = resolve_observation(observation, estimator)
         self.preview_steps = int(env_kwargs.get("preview_steps", 10))
         self.actuation = env_kwargs.get("actuation", "active")
-        from agents.baselines import obs_dim
+        from agents.controller import obs_dim
 
         self.obs_dim = obs_dim(self.observation, self.preview_steps, self.actuation)
         candidates = [model_file] if model_file else ["model.zip", "best_model.zip"]

@@ -134,7 +134,8 @@ def _make_policy(name: str, env: Any, seed: int) -> Callable[[NDArray, bool], ND
         rng = np.random.default_rng(seed)
         return lambda obs, first: rng.uniform(-1.0, 1.0, 2).astype(np.float32)
     if name == "skyhook":
-        from agents.baselines import Skyhook, obs_dim
+        from agents.baselines import Skyhook
+        from agents.controller import obs_dim
 
         cfg = env.config
         sky = Skyhook(c_sky=SKYHOOK_C, preview_steps=cfg.preview_steps,

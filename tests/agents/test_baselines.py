@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 
 import road_env  # noqa: F401
-from agents.baselines import CONTROLLERS, make_controller, obs_dim, relative_model
+from agents.baselines import CONTROLLERS, make_controller
+from agents.controller import obs_dim
 from agents.evaluate import Protocol, rollout
+from agents.lqg import relative_model
 from road_env.dynamics import stiffness_matrix
 from road_env.layout import DOF
 from road_env.params import VehicleParams
