@@ -7,15 +7,14 @@ The evaluation lives in :mod:`agents.evaluate` and the gain search in :mod:`agen
 
 from agents.baselines import (
     CONTROLLERS,
-    LQG,
-    Controller,
     Groundhook,
     Hybrid,
-    LQGPreview,
     Passive,
     Skyhook,
     make_controller,
 )
+from agents.controller import Controller
+from agents.lqg import LQG, LQGPreview
 from agents.training import (
     TrainedAgent,
     evaluation_seeds,

@@ -58,7 +58,6 @@ from road_env.validation import check_choice
 __all__ = [
     "CONTROLLERS",
     "TUNED_GAINS_PATH",
-    "Controller",
     "Passive",
     "AddedDamping",
     "Skyhook",
@@ -67,8 +66,6 @@ __all__ = [
     "FixedDamper",
     "SemiSkyhook",
     "SEMI_ACTIVE_CONTROLLERS",
-    "LQG",
-    "LQGPreview",
     "make_controller",
     "load_tuned_gains",
 ]
