@@ -137,10 +137,11 @@ class Protocol:
         0 (the default) starts each episode from rest, every controller running with the
         car from its start; :data:`REGISTERED_WARMUP_SECONDS` drives the registered id's
         warm-up first, the start the learned agents train on, on which the online road
-        estimator identifies the car before any controller acts. The two differ for the
-        estimated preview (from rest, the estimator identifies the car while the controller
-        drives on its estimate) and for LQG (started mid-drive, its Kalman filter's slowest
-        error modes take minutes to forget the start): ``docs/evaluation.md``.
+        estimator identifies the car before any controller acts. From rest the estimator
+        identifies the car while the controller drives on its estimate, which the burn-in
+        must outlast (:data:`EVALUATION_BURN_IN_SECONDS`); after the warm-up LQG starts
+        mid-drive, and its Kalman filter's slowest error modes take minutes to forget the
+        start (``docs/evaluation.md``, The start of the drive).
     env_kwargs : dict
         Further ``HalfCarConfig`` arguments (e.g. ``actuation``). The measurement is the
         registered id's (:data:`road_env.config.REGISTERED_MEASUREMENT`: sensor noise x1,

@@ -141,6 +141,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="passive drive before each episode's burn-in (s; default 0, "
                              "from rest, as agents.evaluate)")
     args = parser.parse_args(argv)
+    from agents.evaluate import EVALUATION_BURN_IN_SECONDS
+
     check_protocol_arguments(parser, args)
     for name in ("burn_in_seconds", "warmup_seconds"):
         value = getattr(args, name)
@@ -150,8 +152,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not list((SHIPPED / args.vehicle).glob(f"{args.family}-{mode}-s*")):
             parser.error(f"--family {args.family!r}: no shipped {args.family}-{mode}-s* "
                          f"agents for {args.vehicle}")
-    from agents.evaluate import EVALUATION_BURN_IN_SECONDS
-
     burn = EVALUATION_BURN_IN_SECONDS if args.burn_in_seconds is None else args.burn_in_seconds
     warm = (f"a {args.warmup_seconds:g} s passive warm-up drive and "
             if args.warmup_seconds > 0 else "")
