@@ -440,10 +440,10 @@ def protocol_from_args(args: argparse.Namespace) -> Protocol:
     if kind != "list":
         raise ValueError(f"--speeds must be a comma list for evaluation, got {args.speeds!r}")
     check_positive("--episode-seconds", args.episode_seconds, "s")
-    if not (math.isfinite(args.burn_in_seconds) and args.burn_in_seconds >= 0):
-        raise ValueError(f"--burn-in-seconds must be >= 0, got {args.burn_in_seconds}")
-    if not (math.isfinite(args.warmup_seconds) and args.warmup_seconds >= 0):
-        raise ValueError(f"--warmup-seconds must be >= 0, got {args.warmup_seconds}")
+    for flag, value in (("--burn-in-seconds", args.burn_in_seconds),
+                        ("--warmup-seconds", args.warmup_seconds)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{flag} must be >= 0, got {value}")
     env_kwargs: dict[str, Any] = {
         "actuation": check_choice("--actuation", args.actuation, ACTUATIONS),
         **vehicle_settings(args.vehicle)}

@@ -153,18 +153,22 @@ def _obs_label(res: dict[str, Any]) -> str:
     return f"{res['observation']} ({est})" if isinstance(est, str) else res["observation"]
 
 
+def scored_after(warmup_seconds: float, burn_in_seconds: float) -> str:
+    """What an episode drives before its scored window, as the reports say it."""
+    warm = f"a {warmup_seconds:g} s passive warm-up drive and " if warmup_seconds > 0 else ""
+    return f"{warm}{burn_in_seconds:g} s under the controller"
+
+
 def format_table(results: dict[str, dict[str, Any]], protocol: Protocol) -> str:
     """Markdown summary: protocol averages, changes against the references, the goal."""
     n_cells = len(protocol.cells())
     comps = compare(results, protocol)
     m = protocol.measurement()
-    start = (f"a {protocol.warmup_seconds:g} s passive warm-up drive and "
-             if protocol.warmup_seconds > 0 else "")
     lines = [
         f"Protocol: classes {','.join(protocol.classes)}, speeds "
         f"{','.join(f'{s:g}' for s in protocol.speeds)} m/s, events {','.join(protocol.events)}; "
         f"{protocol.episodes} episode(s) of {protocol.episode_seconds:g} s per cell, scored "
-        f"after {start}{protocol.burn_in_seconds:g} s under the controller; evaluation seed "
+        f"after {scored_after(protocol.warmup_seconds, protocol.burn_in_seconds)}; evaluation seed "
         f"{protocol.seed}; sensor noise x{m['sensor_noise']:g}, measured "
         f"speed with a per-drive bias within +-{100 * m['speed_bias_range']:g} % and "
         f"{100 * m['speed_noise']:g} % noise per step; mean over cells (95 % CI).",

@@ -142,6 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "from rest, as agents.evaluate)")
     args = parser.parse_args(argv)
     from agents.evaluate import EVALUATION_BURN_IN_SECONDS
+    from agents.report import scored_after
 
     check_protocol_arguments(parser, args)
     for name in ("burn_in_seconds", "warmup_seconds"):
@@ -153,17 +154,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--family {args.family!r}: no shipped {args.family}-{mode}-s* "
                          f"agents for {args.vehicle}")
     burn = EVALUATION_BURN_IN_SECONDS if args.burn_in_seconds is None else args.burn_in_seconds
-    warm = (f"a {args.warmup_seconds:g} s passive warm-up drive and "
-            if args.warmup_seconds > 0 else "")
     t0 = time.time()
-    rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds,
-               args.burn_in_seconds, args.warmup_seconds)
+    rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds, burn,
+               args.warmup_seconds)
     command = "python -m experiments.preview_swap " + shlex.join(
         list(sys.argv[1:] if argv is None else argv))
     text = (f"# Estimated-preview agents given the true preview\n\nCommand: `{command}`\n\n"
             f"Vehicle {args.vehicle}; the evaluation protocol's held-out roads "
             f"({args.episodes} episode(s) of {args.episode_seconds:g} s per cell, seed "
-            f"{args.seed}; scored after {warm}{burn:g} s under the controller); seat a_w "
+            f"{args.seed}; scored after {scored_after(args.warmup_seconds, burn)}); seat a_w "
             f"[m/s^2] and actuator force RMS, means over the cells and the runs.\n\n"
             f"{table(rows)}\n")
     write_report(Path(args.out), text,
