@@ -372,10 +372,12 @@ def make_controller(name: str, tuned: bool = True, vehicle: str = "paper",
         Use the gains tuned for ``vehicle`` in ``agents/tuned_gains.json`` (``lqr-preview*``
         take those of ``lqr``); otherwise the class defaults.
     vehicle : str, default "paper"
-        The benchmark vehicle the gains were tuned on (:data:`agents.training.VEHICLES`).
+        The benchmark vehicle (:data:`agents.training.VEHICLES`): the controller is built
+        for its ``params`` (and, for the LQG family, its ``actuator_tau``), with the gains
+        tuned on it.
     **kwargs
         Passed to the class (``preview_steps``, ``control_dt``, ``max_force``, ``params``,
-        gains); they override the tuned values.
+        gains); they override the vehicle's settings and the tuned values.
 
     Raises
     ------
@@ -384,8 +386,13 @@ def make_controller(name: str, tuned: bool = True, vehicle: str = "paper",
     """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; allowed: {sorted(CONTROLLERS)}")
+    from agents.training import vehicle_settings
+
     cls, fixed = CONTROLLERS[name]
-    args: dict[str, Any] = dict(fixed)
+    settings = vehicle_settings(vehicle)
+    args: dict[str, Any] = {"params": settings["params"], **fixed}
+    if issubclass(cls, LQG):
+        args["actuator_tau"] = settings["actuator_tau"]
     if tuned:
         gains = load_tuned_gains(vehicle=vehicle)
         key = "lqr" if name.startswith("lqr") else name

@@ -28,7 +28,16 @@ from road_env.observation import (
 from road_env.params import GRAVITY, VehicleParams
 from road_env.road import N0, ROAD_CLASSES
 
-__all__ = ["LQG", "LQGPreview", "LinearModel", "relative_model"]
+__all__ = ["LQG", "LQGPreview", "LinearModel", "relative_model", "KALMAN_ACCEL_NOISE"]
+
+KALMAN_ACCEL_NOISE = 0.01
+"""White-acceleration intensity on the Kalman filter's velocity rows (m s^-1.5), default.
+
+The sensors barely see the car's common vertical velocity: with the road velocity as the
+only process noise, the filter's slowest error modes take 27 s and 122 s to decay, and its
+estimate drifts over a drive. This intensity (model error on the accelerations) makes the
+filter forget its past, its slowest error mode 4.3-4.4 s on the benchmark cars
+(``docs/evaluation.md``, LQG over a long drive)."""
 
 
 @dataclass(frozen=True)
@@ -100,17 +109,34 @@ def relative_model(params: VehicleParams) -> LinearModel:
                        static_load=np.array(p.static_tyre_loads(GRAVITY)))
 
 
-def _discretise(model: LinearModel, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Zero-order-hold ``(Ad, Bd, Gd)`` with ``Gd`` per road *increment* over the step (m)."""
+def _discretise(model: LinearModel, dt: float, tau: float = 0.0
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Exact discretisation over a control step with the command ``u`` held.
+
+    The actuator force ``f`` follows ``u`` through a first-order lag of time constant
+    ``tau`` (``f' = (u - f) / tau``; ``tau = 0``: ``f = u``). Returns ``(Ad, Bf, Bu, Gd)``:
+
+    .. math::
+
+        s_{k+1} = A_d s_k + B_f f_k + B_u u_k + G_d \\Delta h_k
+
+    with ``f_k`` the force at the step's start and ``Gd`` per road *increment* over the step
+    (m). For an ideal actuator ``Bf = 0`` and ``Bu`` is the zero-order hold of ``B``.
+    """
     from scipy.linalg import expm
 
     n = model.A.shape[0]
-    m = np.zeros((n + 4, n + 4))
+    m = np.zeros((n + 6, n + 6))  # [s, f, u, h'] with u and h' held
     m[:n, :n] = model.A
-    m[:n, n:n + 2] = model.B
-    m[:n, n + 2:] = model.G
+    m[:n, n + 2:n + 4] = model.G
+    if tau > 0.0:
+        m[:n, n:n + 2] = model.B
+        m[n:n + 2, n:n + 2] = -np.eye(2) / tau
+        m[n:n + 2, n + 4:n + 6] = np.eye(2) / tau
+    else:
+        m[:n, n + 4:n + 6] = model.B
     phi = expm(m * dt)
-    return phi[:n, :n], phi[:n, n:n + 2], phi[:n, n + 2:] / dt
+    return (phi[:n, :n], phi[:n, n:n + 2], phi[:n, n + 4:n + 6], phi[:n, n + 2:n + 4] / dt)
 
 
 class LQG(Controller):
@@ -129,7 +155,12 @@ class LQG(Controller):
     Riccati equation on the zero-order-hold model of :func:`relative_model`. The Kalman
     filter takes the road velocity as white process noise of the ISO 8608 intensity
     ``2 pi^2 G_d(n0) n0^2 v`` of the reference road (``kalman_class`` at ``kalman_speed``)
-    and the sensors' nominal noise (``road_env.core.NOMINAL_NOISE``) as measurement noise.
+    plus white accelerations of intensity ``kalman_accel_noise`` on the absolute velocities
+    (:data:`KALMAN_ACCEL_NOISE`), and the sensors' nominal noise
+    (``road_env.observation.NOMINAL_NOISE``) as measurement noise. With ``actuator_tau > 0``
+    the model holds the actuators' first-order lag: the regulator's state adds the two
+    forces (measured, in the observation) and the filter predicts with the force at the
+    step's start and the command held over it (:func:`_discretise`).
 
     Parameters
     ----------
@@ -140,29 +171,56 @@ class LQG(Controller):
     kalman_class : str, default "C"
     kalman_speed : float, default 20.0
         Reference road of the Kalman filter.
+    kalman_accel_noise : float, default KALMAN_ACCEL_NOISE
+        White-acceleration intensity on the filter's velocity rows (m s^-1.5), >= 0.
+    actuator_tau : float, default 0.0
+        The actuators' lag time constant (s), the environment's ``actuator_tau``; 0: ideal.
     """
 
     name = "lqr"
 
     def __init__(self, w_seat: float = 1.0, w_travel: float = 1.0, w_tyre: float = 1.0,
                  w_u: float = 0.1, rattle_space: float = 0.1, kalman_class: str = "C",
-                 kalman_speed: float = 20.0, observation: str = "blind", **kwargs: Any) -> None:
+                 kalman_speed: float = 20.0, kalman_accel_noise: float = KALMAN_ACCEL_NOISE,
+                 actuator_tau: float = 0.0, observation: str = "blind",
+                 **kwargs: Any) -> None:
         from scipy.linalg import solve_discrete_are
 
         super().__init__(observation, **kwargs)
         self.w_seat, self.w_travel, self.w_tyre, self.w_u = (float(w_seat), float(w_travel),
                                                             float(w_tyre), float(w_u))
         self.rattle_space = float(rattle_space)
+        self.kalman_accel_noise = float(kalman_accel_noise)
+        self.actuator_tau = float(actuator_tau)
+        for key, value in (("kalman_accel_noise", self.kalman_accel_noise),
+                           ("actuator_tau", self.actuator_tau)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{key} must be finite and >= 0, got {value!r}")
         model = relative_model(self.params)
         self.model = model
         dt = self.control_dt
-        ad, bd, gd = _discretise(model, dt)
-        self._ad, self._bd, self._gd = ad, bd, gd
+        tau = self.actuator_tau
+        ad, bf, bu, gd = _discretise(model, dt, tau)
+        self._ad, self._bf, self._bu, self._gd = ad, bf, bu, gd
         p = self.params
-        # Cost outputs z = Cz s + Dz u.
-        cz = np.zeros((7, 10))
+        # The regulator's state: s, and with a lagged actuator its forces f (nz = 12).
+        nz = 10 if tau == 0.0 else 12
+        az, bz, gz = np.zeros((nz, nz)), np.zeros((nz, 2)), np.zeros((nz, 2))
+        az[:10, :10], bz[:10], gz[:10] = ad, bu, gd
+        if tau > 0.0:
+            lag = math.exp(-dt / tau)
+            az[:10, 10:] = bf
+            az[10:, 10:] = lag * np.eye(2)
+            bz[10:] = (1.0 - lag) * np.eye(2)
+        self._az, self._bz, self._gz = az, bz, gz
+        # Cost outputs z = Cz x + Dz u; the seat acceleration reads the force acting now.
+        cz = np.zeros((7, nz))
         dz = np.zeros((7, 2))
-        cz[0], dz[0] = model.C[6], model.D[6]
+        cz[0, :10] = model.C[6]
+        if tau > 0.0:
+            cz[0, 10:] = model.D[6]
+        else:
+            dz[0] = model.D[6]
         cz[1, 1] = cz[2, 2] = 1.0 / self.rattle_space
         cz[3, 3] = p.k_w1 / model.static_load[0]
         cz[4, 4] = p.k_w2 / model.static_load[1]
@@ -172,37 +230,42 @@ class LQG(Controller):
         q = cz.T @ w @ cz
         r = dz.T @ w @ dz
         nn = cz.T @ w @ dz
-        pmat = solve_discrete_are(ad, bd, q, r, s=nn)
-        s_mat = r + bd.T @ pmat @ bd
-        self._k = np.linalg.solve(s_mat, bd.T @ pmat @ ad + nn.T)
+        pmat = solve_discrete_are(az, bz, q, r, s=nn)
+        s_mat = r + bz.T @ pmat @ bz
+        self._k = np.linalg.solve(s_mat, bz.T @ pmat @ az + nn.T)
         self._p, self._s = pmat, s_mat
-        # Kalman filter (steady state, filter form), process noise = road velocity.
+        # Kalman filter (steady state, filter form) on s, the measured force a known input.
+        # Process noise: the road velocity, and white accelerations on the velocity rows.
         intensity = 2.0 * math.pi**2 * ROAD_CLASSES[kalman_class] * N0**2 * kalman_speed
         qd = gd @ (np.eye(2) * intensity * dt) @ gd.T + 1e-12 * np.eye(10)
+        qd[5:, 5:] += self.kalman_accel_noise**2 * dt * np.eye(5)
         rm = np.diag(NOMINAL_NOISE**2)
         pk = solve_discrete_are(ad.T, model.C.T, qd, rm)
         self._l = pk @ model.C.T @ np.linalg.inv(model.C @ pk @ model.C.T + rm)
-        self._x = np.zeros((0, 10))
-        self._u = np.zeros((0, 2))
+        self._init_state(0)
 
     def _init_state(self, n: int) -> None:
         self._x = np.zeros((n, 10))
         self._u = np.zeros((n, 2))
+        self._f = np.zeros((n, 2))
 
     def _reset_rows(self, rows: np.ndarray) -> None:
         self._x[rows] = 0.0
         self._u[rows] = 0.0
+        self._f[rows] = 0.0
 
     def _estimate(self, obs: np.ndarray, known: np.ndarray | None = None) -> np.ndarray:
-        """Kalman predict (with the last command and known road increments) and update."""
+        """Kalman predict (with the last command, the force then and known road increments)
+        and update; returns the regulator's state (the estimate, and the lagged forces)."""
         y = self.sensors(obs)
         force = obs[:, FORCE_COLUMNS] * self.max_force
-        pred = self._x @ self._ad.T + self._u @ self._bd.T
+        pred = self._x @ self._ad.T + self._f @ self._bf.T + self._u @ self._bu.T
         if known is not None:
             pred += known @ self._gd.T
         innovation = y - pred @ self.model.C.T - force @ self.model.D.T
         self._x = pred + innovation @ self._l.T
-        return self._x
+        self._f = force
+        return self._x if self.actuator_tau == 0.0 else np.hstack([self._x, force])
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         x = self._estimate(obs)
@@ -210,9 +273,15 @@ class LQG(Controller):
         self._u = u
         return u / self.max_force
 
+    def slowest_filter_mode(self) -> float:
+        """Time constant (s) of the slowest eigenvalue of the Kalman filter's error dynamics
+        ``(I - L C) A_d``: how long the filter takes to forget an error in its estimate."""
+        e = np.linalg.eigvals((np.eye(10) - self._l @ self.model.C) @ self._ad)
+        return float(np.max(-self.control_dt / np.log(np.abs(e))))
+
     def gains(self) -> dict[str, float]:
         return {"w_seat": self.w_seat, "w_travel": self.w_travel, "w_tyre": self.w_tyre,
-                "w_u": self.w_u}
+                "w_u": self.w_u, "kalman_accel_noise": self.kalman_accel_noise}
 
 
 class LQGPreview(LQG):
@@ -244,12 +313,12 @@ class LQGPreview(LQG):
             raise ValueError(f"LQGPreview needs observation 'oracle', 'estimated' or 'ica', "
                              f"got {observation!r}")
         super().__init__(observation=observation, **kwargs)
-        ac = self._ad - self._bd @ self._k
-        g2 = self._gd[:, 1]
+        ac = self._az - self._bz @ self._k
+        g2 = self._gz[:, 1]
         cols = []
         v = self._p @ g2
         for _ in range(self.preview_steps):
-            cols.append(np.linalg.solve(self._s, self._bd.T @ v))
+            cols.append(np.linalg.solve(self._s, self._bz.T @ v))
             v = ac.T @ v
         self._kw = np.stack(cols, axis=1)  # (2, P)
         self._last_inc = np.zeros(0)

@@ -9,8 +9,9 @@ vehicles'); :func:`agents.baselines.make_controller` uses them.
 Procedure. Each candidate runs :func:`agents.evaluate.rollout` on the evaluation protocol's
 cells (classes A, C, E x 10, 20, 30 m/s x none, bump, pothole) but on roads of the
 *training* seed range (:func:`agents.training.tuning_seeds`), never on the held-out
-evaluation roads, with ``K`` episodes of ``--episode-seconds`` per cell. The score is the
-evaluation's criterion, lower is better:
+evaluation roads, with ``K`` episodes of ``--episode-seconds`` per cell, each scored after
+the evaluation's burn-in (:data:`agents.evaluate.EVALUATION_BURN_IN_SECONDS`, from rest;
+:func:`tuning_protocol`). The score is the evaluation's criterion, lower is better:
 
 .. math::
 
@@ -20,9 +21,15 @@ evaluation's criterion, lower is better:
 with ``Delta a_w`` and ``Delta F_tyre`` the protocol-average paired changes of seat a_w and
 tyre-load RMS against passive (as in :func:`agents.statistics.compare`) and ``o`` the
 fraction of time beyond the rattle space. The grids (N s/m for the hook laws and the added
-damper; cost weights for LQR, with ``w_travel = w_tyre = 1``) are below; the candidate
-with the lowest score per controller is kept. ``lqr-preview`` uses the weights of ``lqr``
-(its feedback part).
+damper; cost weights for LQR, with ``w_travel = w_tyre = 1``, and its Kalman filter's
+velocity process noise, m s^-1.5) are below; the candidate with the lowest score per
+controller is kept. ``lqr-preview`` uses the gains of ``lqr`` (its feedback part and filter).
+
+The grid of the velocity process noise holds only values whose filter forgets its start
+within a quarter of the burn-in (slowest error mode <= 5 s on every benchmark vehicle,
+:meth:`agents.lqg.LQG.slowest_filter_mode`): a smaller noise would be scored before its
+filter reaches its steady state, and the window would favour it over what it does on a
+longer drive (``python -m experiments.lqg_memory``).
 """
 
 from __future__ import annotations
@@ -36,12 +43,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.baselines import TUNED_GAINS_PATH, make_controller
-from agents.evaluate import Protocol, rollout
+from agents.baselines import CONTROLLERS, TUNED_GAINS_PATH, make_controller
+from agents.evaluate import EVALUATION_BURN_IN_SECONDS, Protocol, rollout
+from agents.lqg import LQG
 from agents.statistics import paired_change, protocol_mean
 from agents.training import VEHICLES, vehicle_settings, write_json_atomic
 
-__all__ = ["GRIDS", "score", "tune", "main"]
+__all__ = ["GRIDS", "score", "tune", "tuning_protocol", "main"]
 
 GRIDS: dict[str, dict[str, list[float]]] = {
     "added-damping": {"c_add": [250.0, 500.0, 1000.0, 1500.0, 2000.0, 3000.0, 4000.0, 6000.0,
@@ -52,8 +60,18 @@ GRIDS: dict[str, dict[str, list[float]]] = {
     "hybrid": {"c_sky": [4000.0, 8000.0, 16000.0, 24000.0, 32000.0],
                "c_gnd": [0.0, 250.0, 500.0, 1000.0]},
     "lqr": {"w_seat": [1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0],
-            "w_u": [0.01, 0.1, 1.0, 3.0, 10.0]},
+            "w_u": [0.01, 0.1, 1.0, 3.0, 10.0],
+            "kalman_accel_noise": [0.01, 0.03, 0.1]},
 }
+
+
+def tuning_protocol(vehicle: str, episodes: int = 2, seed: int = 0,
+                    episode_seconds: float = 5.0) -> Protocol:
+    """The protocol of the gain search on ``vehicle``: the evaluation's cells and burn-in
+    (:data:`agents.evaluate.EVALUATION_BURN_IN_SECONDS`) on training-range roads."""
+    return Protocol(episodes=episodes, seed=seed, episode_seconds=episode_seconds,
+                    burn_in_seconds=EVALUATION_BURN_IN_SECONDS, roads="training",
+                    env_kwargs=vehicle_settings(vehicle), vehicle=vehicle)
 
 
 def score(result: dict[str, Any], passive: dict[str, Any], n_cells: int) -> float:
@@ -66,22 +84,26 @@ def score(result: dict[str, Any], passive: dict[str, Any], n_cells: int) -> floa
 
 
 def tune(protocol: Protocol, names: Sequence[str] = tuple(GRIDS)) -> dict[str, Any]:
-    """Run the grid search on ``protocol`` (its vehicle: ``protocol.env_kwargs``); returns
-    ``{"gains": ..., "scores": ...}``."""
+    """Run the grid search on ``protocol``; returns ``{"gains": ..., "scores": ...}``.
+
+    The controllers are built for ``protocol.vehicle``, with the vehicle parameters (and the
+    LQG family's actuator lag) of ``protocol.env_kwargs`` where it sets them."""
     n_cells = len(protocol.cells())
-    params = protocol.env_kwargs.get("params")
-    extra = {} if params is None else {"params": params}
+    env = protocol.env_kwargs
     passive = rollout(make_controller("passive"), protocol, keep_traces=False)
     gains: dict[str, dict[str, float]] = {}
     scores: dict[str, list[dict[str, Any]]] = {}
     for name in names:
         grid = GRIDS[name]
         keys = list(grid)
+        reads = ("params", "actuator_tau") if issubclass(CONTROLLERS[name][0], LQG) else (
+            "params",)
+        extra = {k: env[k] for k in reads if k in env}
         table = []
         for values in itertools.product(*(grid[k] for k in keys)):
             cand = dict(zip(keys, values, strict=True))
-            res = rollout(make_controller(name, tuned=False, **extra, **cand), protocol,
-                          keep_traces=False)
+            ctrl = make_controller(name, tuned=False, vehicle=protocol.vehicle, **extra, **cand)
+            res = rollout(ctrl, protocol, keep_traces=False)
             table.append({**cand, "score": score(res, passive, n_cells)})
         best = min(table, key=lambda r: r["score"])
         gains[name] = {k: best[k] for k in keys}
@@ -113,9 +135,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     data = json.loads(out.read_text()) if out.exists() else {}
     data = {"vehicles": dict(data.get("vehicles", {}))}
     for vehicle in vehicles:
-        protocol = Protocol(episodes=args.episodes, seed=args.seed,
-                            episode_seconds=args.episode_seconds, roads="training",
-                            env_kwargs=vehicle_settings(vehicle))
+        protocol = tuning_protocol(vehicle, args.episodes, args.seed, args.episode_seconds)
         t0 = time.time()
         print(f"vehicle {vehicle}:")
         found = tune(protocol)
@@ -126,7 +146,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "measurement": protocol.measurement(),
             "protocol": {"classes": protocol.classes, "speeds": protocol.speeds,
                          "events": protocol.events, "episodes": protocol.episodes,
-                         "seed": protocol.seed, "episode_seconds": protocol.episode_seconds},
+                         "seed": protocol.seed, "episode_seconds": protocol.episode_seconds,
+                         "burn_in_seconds": protocol.burn_in_seconds},
             "seconds": round(time.time() - t0, 1),
             **found,
         }

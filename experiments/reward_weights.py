@@ -51,16 +51,13 @@ def score_all(vehicle: str, agents: Sequence[str | Path], episodes: int = 2, see
               episode_seconds: float = 5.0) -> list[dict[str, Any]]:
     """Rows of the table: passive, the references, then each agent."""
     from agents.baselines import make_controller
-    from agents.evaluate import Protocol, rollout
+    from agents.evaluate import rollout
     from agents.statistics import paired_change, protocol_mean
-    from agents.training import TrainedAgent, vehicle_settings
-    from agents.tuning import score
+    from agents.training import TrainedAgent
+    from agents.tuning import score, tuning_protocol
 
-    protocol = Protocol(episodes=episodes, seed=seed, episode_seconds=episode_seconds,
-                        roads="training", env_kwargs=vehicle_settings(vehicle))
+    protocol = tuning_protocol(vehicle, episodes, seed, episode_seconds)
     n_cells = len(protocol.cells())
-    params = protocol.env_kwargs.get("params")
-    extra = {} if params is None else {"params": params}
     passive = rollout(make_controller("passive"), protocol, keep_traces=False)
 
     def row(name: str, what: str, res: dict[str, Any], **more: Any) -> dict[str, Any]:
@@ -74,7 +71,7 @@ def score_all(vehicle: str, agents: Sequence[str | Path], episodes: int = 2, see
 
     rows = [row("passive", "reference", passive)]
     for name in REFERENCES:
-        res = rollout(make_controller(name, **extra), protocol, keep_traces=False)
+        res = rollout(make_controller(name, vehicle=vehicle), protocol, keep_traces=False)
         rows.append(row(name, "tuned classical controller", res))
     for path in agents:
         agent = TrainedAgent(path)
@@ -107,6 +104,8 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: score the runs and write the table."""
+    from agents.evaluate import EVALUATION_BURN_IN_SECONDS
+
     parser = argparse.ArgumentParser(prog="python -m experiments.reward_weights",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--agents", nargs="+", required=True, help="train.py run directories")
@@ -123,9 +122,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     text = (f"# Runs scored by the classical controllers' tuning criterion\n\nCommand: "
             f"`{command}`\n\nVehicle {args.vehicle}; the tuning protocol of agents.tuning "
             f"(training-range roads, {args.episodes} episode(s) of {args.episode_seconds:g} s "
-            f"per cell, seed {args.seed}). Tuning score = Δ seat a_w + 10 max(0, Δ tyre load - "
-            f"0.1) + 10 max(0, over rattle - passive's), lower is better; return: the "
-            f"environment's own reward per episode.\n\n{table(rows)}\n")
+            f"per cell after a {EVALUATION_BURN_IN_SECONDS:g} s burn-in, seed {args.seed}). "
+            f"Tuning score = Δ seat a_w + 10 max(0, Δ tyre load - 0.1) + 10 max(0, over rattle "
+            f"- passive's), lower is better; return: the environment's own reward per "
+            f"episode.\n\n{table(rows)}\n")
     write_report(Path(args.out), text,
                  {"command": command, "vehicle": args.vehicle, "rows": rows,
                   "seconds": round(time.time() - t0, 1)})
