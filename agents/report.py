@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 __all__ = ["format_table", "write_results", "seeds_section", "learned_families"]
 
 _LEARNED = ("sac", "td3", "ppo")
-_MODES = ("blind", "estimated", "ica", "oracle")
+_MODES = ("blind", "estimated", "ica", "oracle_rear", "oracle")
 
 
 def _learned(family: str) -> tuple[str, str] | None:
@@ -89,10 +89,10 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
         lines.append(f"| {r['family']} | {r['runs']} | {_interval(r, 'iqm')} | "
                      f"{_interval(r, 'median')} | {_interval(r, 'mean')} |")
     learned = learned_families(list(scores))
-    pairs = [(m[x], m["blind"]) for m in learned.values() for x in ("estimated", "ica", "oracle")
-             if x in m and "blind" in m]
-    pairs += [(m["estimated"], m["oracle"]) for m in learned.values()
-              if "estimated" in m and "oracle" in m]
+    pairs = [(m[x], m["blind"]) for m in learned.values()
+             for x in ("estimated", "ica", "oracle_rear", "oracle") if x in m and "blind" in m]
+    pairs += [(m["estimated"], m[y]) for m in learned.values() for y in ("oracle_rear", "oracle")
+              if "estimated" in m and y in m]
     poi = improvement_table(scores, pairs, protocol.seed)
     if poi:
         lines += ["", "Probability of improvement P(X > Y) over runs and tasks, 95 % "
@@ -100,15 +100,18 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
         lines += [f"| {r['x']} | {r['y']} | {r['probability']:.2f} [{r['lo']:.2f}, "
                   f"{r['hi']:.2f}] |" for r in poi]
     for algo, m in learned.items():
-        if {"blind", "estimated", "oracle"} <= set(m):
+        for ref, what in (("oracle", "oracle preview"),
+                          ("oracle_rear", "perfect estimate (oracle_rear)")):
+            if not {"blind", "estimated", ref} <= set(m):
+                continue
             rec = recovered_fraction(scores[m["blind"]], scores[m["estimated"]],
-                                     scores[m["oracle"]], protocol.seed)
+                                     scores[m[ref]], protocol.seed)
             if rec["oracle_gain"] > 0:
                 lines += ["", f"{algo}: the estimated preview recovers {rec['fraction']:.2f} "
-                          f"[{rec['lo']:.2f}, {rec['hi']:.2f}] of the oracle preview's IQM "
+                          f"[{rec['lo']:.2f}, {rec['hi']:.2f}] of the {what}'s IQM "
                           f"gain over blind (that gain: {rec['oracle_gain']:+.3f})."]
             else:
-                lines += ["", f"{algo}: the oracle preview's IQM is not above blind's (gain "
+                lines += ["", f"{algo}: the {what}'s IQM is not above blind's (gain "
                           f"{rec['oracle_gain']:+.3f}), so there is no gain for the estimated "
                           "preview to recover."]
     classes = list(protocol.classes)

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 __all__ = ["INFO_ORDER", "best_classical", "ci95", "compare", "paired_change",
            "protocol_mean", "summarise"]
 
-INFO_ORDER = {"blind": 0, "estimated": 1, "oracle": 2}
+INFO_ORDER = {"blind": 0, "estimated": 1, "oracle_rear": 2, "oracle": 3}
 """Information of each observation mode, least first."""
 
 

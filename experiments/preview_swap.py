@@ -7,7 +7,10 @@ the same held-out roads, are given the oracle observation's rear-preview entries
 rear road ahead, the same layout: the estimated observation is the oracle's without its
 front-preview entries, :func:`road_env.observation.observation_layout`) instead of the
 estimate. If they then drive as the family's oracle agents do, what they learned is sound
-and the estimate's error is what costs them; if not, the training is.
+and the estimate's error is what costs them; if not, the training is. Where the family's
+``oracle_rear`` agents are shipped (trained on those true entries, the estimated layout),
+their row shows what training on a perfect estimate gives, without the oracle's front-wheel
+look-ahead.
 
 ``python -m experiments.preview_swap --vehicle V [--family ppo_linear_comfort] [--episodes 5]
 [--seed 0] [--episode-seconds 10] --out DIR`` runs the shipped agents of
@@ -80,7 +83,8 @@ def _summary(results: Sequence[dict[str, Any]], classes: np.ndarray) -> dict[str
 def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
         episode_seconds: float = 10.0, burn_in_seconds: float | None = None,
         warmup_seconds: float = 0.0) -> list[dict[str, Any]]:
-    """Rows: passive, the family's blind and oracle agents, its estimated agents, and the
+    """Rows: passive, the family's blind and oracle agents, its oracle_rear agents (the
+    estimated entries, true) where they are shipped, its estimated agents, and the
     estimated agents with the true preview; ``burn_in_seconds`` (default: the evaluation
     command's) and ``warmup_seconds`` as in :class:`agents.evaluate.Protocol`."""
     from agents.baselines import make_controller
@@ -97,9 +101,13 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
                         classes)}]
     for mode, what in (("blind", "the family's blind agents"),
                        ("oracle", "the family's oracle agents (true preview)"),
+                       ("oracle_rear", "the family's oracle_rear agents (trained on the true "
+                                       "rear preview)"),
                        ("estimated", "the family's estimated agents (their estimate)"),
                        ("estimated", "the same agents given the true rear preview")):
         dirs = sorted((SHIPPED / vehicle).glob(f"{family}-{mode}-s*"))
+        if not dirs and mode == "oracle_rear":
+            continue
         if not dirs:
             raise ValueError(f"no shipped {family}-{mode} agents for {vehicle!r} in "
                              f"{SHIPPED / vehicle}")

@@ -81,13 +81,13 @@ def resolve_observation(observation: object, estimator: object = None
     """``(mode, estimator)`` that ``observation=`` and ``estimator=`` stand for.
 
     ``"ica"`` is ``("estimated", "paper_ica")``; ``"estimated"`` without an estimator runs
-    :data:`DEFAULT_ESTIMATOR`; ``"blind"`` and ``"oracle"`` run none.
+    :data:`DEFAULT_ESTIMATOR`; ``"blind"``, ``"oracle"`` and ``"oracle_rear"`` run none.
 
     Raises
     ------
     ValueError
         An unknown observation; ``"ica"`` with another estimator than ``"paper_ica"``; an
-        estimator for ``"blind"`` or ``"oracle"``, which would not run it.
+        estimator for a mode without an estimated preview, which would not run it.
     """
     check_choice("observation", observation, OBSERVATIONS)
     if observation == "ica":
@@ -139,7 +139,8 @@ class HalfCarConfig:
     control_dt: float = _f(1e-2, "control step (s), a whole multiple of sim_dt")
     episode_seconds: float = _f(10.0, "episode length (s): the env truncates after it")
     observation: str = _f("blind", "\"blind\", \"oracle\", \"estimated\" (preview by the "
-                          "estimator), or \"ica\": \"estimated\" with \"paper_ica\"")
+                          "estimator), \"oracle_rear\" (the estimated entries, true), or "
+                          "\"ica\": \"estimated\" with \"paper_ica\"")
     preview_steps: int = _f(10, "P, preview entries (control steps ahead)")
     sensor_noise: float = _f(0.0, "sensor noise, times the nominal RMS")
     max_force: float = _f(1500.0, "actuator limit (N)")

@@ -89,7 +89,7 @@ class HalfCarEnv(gym.Env[np.ndarray, np.ndarray]):
     close the observation (n = 14 blind): the front and rear coefficients commanded for the
     last control step (before the lag) over ``damper_max``.
 
-    With ``P = preview_steps``, ``"oracle"`` and ``"estimated"`` append
+    With ``P = preview_steps``, ``"oracle"``, ``"estimated"`` and ``"oracle_rear"`` append
 
     | Num             | Observation                                              | Scale  |
     |-----------------|----------------------------------------------------------|--------|
@@ -108,14 +108,16 @@ class HalfCarEnv(gym.Env[np.ndarray, np.ndarray]):
     very low frequency), and differences over a wheelbase cancel its slow drift; the
     oracle is given the same differences of the true road.
 
-    ``"oracle"`` gives the true road (what a perfect estimator would give), ``"estimated"``
-    the road estimated online from the (noisy) sensors, the actuator forces and the measured
-    speed by the plug-in ``estimator`` (a :class:`road_env.estimator.RoadEstimator`; by
-    default ``"wheel_eom_delay"``, least squares on each wheel's equation of motion with an
-    online wheelbase-delay estimate, the streaming form of the blind road identification),
-    whose current estimates are also in ``info["road_estimate"]`` beside ``info["road"]``.
+    ``"oracle"`` gives the true road, the front-wheel preview included, which no estimate
+    from the car's sensors can hold; ``"oracle_rear"`` the true road in the entries of the
+    estimated mode (what a perfect estimator would give); ``"estimated"`` the road estimated
+    online from the (noisy) sensors, the actuator forces and the measured speed by the plug-in
+    ``estimator`` (a :class:`road_env.estimator.RoadEstimator`; by default
+    ``"wheel_eom_delay"``, least squares on each wheel's equation of motion with an online
+    wheelbase-delay estimate, the streaming form of the blind road identification), whose
+    current estimates are also in ``info["road_estimate"]`` beside ``info["road"]``.
     ``observation="ica"`` is the estimated mode with the paper's independent component
-    analysis, ``estimator="paper_ica"``. Validity rule, in both preview modes alike:
+    analysis, ``estimator="paper_ica"``. Validity rule, in every preview mode alike:
     an estimator cannot know the rear road further ahead than the wheelbase delay
     ``(l_1 + l_2) / speed``, so preview entries with ``i control_dt`` beyond it are 0 with
     mask 0; while the estimator warms up (``estimator.ready`` False) every preview entry,

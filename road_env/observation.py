@@ -50,6 +50,7 @@ __all__ = [
     "MODE_BLIND",
     "MODE_ORACLE",
     "MODE_ESTIMATED",
+    "MODE_ORACLE_REAR",
     "PREVIEW_MODES",
     "OBS_BOUND",
     "DEFLECTION_SCALE",
@@ -68,13 +69,14 @@ __all__ = [
     "observation_layout",
 ]
 
-OBSERVATION_MODES = ("blind", "oracle", "estimated")
-"""``"blind"``: what the car measures; ``"oracle"``: plus the true road preview;
-``"estimated"``: plus the preview that the road estimator (``estimator=``) makes from the
-car's own measurements."""
-MODE_BLIND, MODE_ORACLE, MODE_ESTIMATED = (
-    OBSERVATION_MODES.index(m) for m in ("blind", "oracle", "estimated"))
-PREVIEW_MODES = ("oracle", "estimated")
+OBSERVATION_MODES = ("blind", "oracle", "estimated", "oracle_rear")
+"""``"blind"``: what the car measures; ``"oracle"``: plus the true road preview of both
+wheels; ``"estimated"``: plus the preview that the road estimator (``estimator=``) makes from
+the car's own measurements; ``"oracle_rear"``: the estimated mode's entries from the true
+road (what a perfect estimator would give: the rear preview and the front road now)."""
+MODE_BLIND, MODE_ORACLE, MODE_ESTIMATED, MODE_ORACLE_REAR = (
+    OBSERVATION_MODES.index(m) for m in ("blind", "oracle", "estimated", "oracle_rear"))
+PREVIEW_MODES = ("oracle", "estimated", "oracle_rear")
 """The modes with a road preview."""
 
 OBS_BOUND = 50.0
@@ -164,19 +166,20 @@ def observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, 
     if mode != MODE_BLIND:
         nsub = cfg.nsub
         npv = cfg.preview_steps
-        oracle = mode == MODE_ORACLE
+        oracle = mode == MODE_ORACLE  # the front preview too
+        truth = oracle or mode == MODE_ORACLE_REAR  # the estimated mode's entries, true
         rear_now = road[i, k[i], 1]  # preview and front entry are relative to it
         for m in range(npv):
             valid = m + 1 <= n_valid[i]
             j = k[i] + (m + 1) * nsub
             obs[i, N_BLIND + m] = (road[i, j, 1] - rear_now) * (1.0 / ROAD_SCALE) if (
-                oracle and valid) else 0.0
+                truth and valid) else 0.0
             obs[i, N_BLIND + npv + m] = 1.0 if valid else 0.0
             if oracle:
                 obs[i, N_BLIND + 2 * npv + 1 + m] = (road[i, j, 0] - rear_now) * (
                     1.0 / ROAD_SCALE)
         obs[i, N_BLIND + 2 * npv] = (road[i, k[i], 0] - rear_now) * (
-            1.0 / ROAD_SCALE) if oracle else 0.0
+            1.0 / ROAD_SCALE) if truth else 0.0
     for c in range(obs.shape[1]):
         if obs[i, c] > OBS_BOUND:
             obs[i, c] = OBS_BOUND

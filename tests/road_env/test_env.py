@@ -240,6 +240,25 @@ def test_oracle_preview_is_the_true_future_road_with_the_mask():
                                    atol=1e-8)
 
 
+def test_oracle_rear_holds_the_estimated_layout_with_the_oracle_values():
+    """``"oracle_rear"``: the estimated mode's entries (names and length), each equal to the
+    oracle's entry of that name on the same drive; the oracle's front preview left out."""
+    from road_env.observation import observation_layout
+
+    rear = observation_layout("oracle_rear", 10)
+    assert [n for n, *_ in rear] == [n for n, *_ in observation_layout("estimated", 10)]
+    a, b = HalfCarEnv(observation="oracle"), HalfCarEnv(observation="oracle_rear")
+    oa, _ = a.reset(seed=5)
+    ob, _ = b.reset(seed=5)
+    assert ob.shape == (len(rear),)
+    for t in range(40):
+        action = np.array([0.4 * np.sin(t / 4.0), -0.3])
+        np.testing.assert_array_equal(ob, oa[:len(rear)])
+        oa, *_ = a.step(action)
+        ob, *_ = b.step(action)
+    assert np.any(ob[N_BLIND:N_BLIND + 10] != 0.0)
+
+
 def test_sensor_noise_comes_from_the_env_rng():
     a, _ = _rollout(HalfCarEnv(sensor_noise=1.0), 3, 50)
     b, _ = _rollout(HalfCarEnv(sensor_noise=1.0), 3, 50)

@@ -109,7 +109,7 @@ def test_each_observation_name_runs_its_estimator(observation, estimator, runs):
     assert (env.config.observation, env.config.estimator) == ("estimated", runs)
 
 
-@pytest.mark.parametrize("observation", ["blind", "oracle"])
+@pytest.mark.parametrize("observation", ["blind", "oracle", "oracle_rear"])
 def test_blind_and_oracle_run_no_estimator(observation):
     env = HalfCarEnv(observation=observation)
     assert env.core.estimator is None and env.config.estimator is None
