@@ -34,7 +34,8 @@ def test_the_table_holds_every_group_of_the_family(tmp_path):
     rows = json.loads((out / "results.json").read_text())["rows"]
     assert [r["name"] for r in rows] == [
         "passive", "ppo_linear_comfort-blind", "ppo_linear_comfort-oracle",
-        "ppo_linear_comfort-estimated", "ppo_linear_comfort-estimated given the true preview"]
+        "ppo_linear_comfort-oracle_rear", "ppo_linear_comfort-estimated",
+        "ppo_linear_comfort-estimated given the true preview"]
     assert rows[0]["all"]["force_rms"] == 0.0 and all(r["runs"] == 5 for r in rows[1:])
     text = (out / "results.md").read_text()
     assert "| ppo_linear_comfort-estimated given the true preview | 5 |" in text
