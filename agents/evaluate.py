@@ -140,8 +140,8 @@ class Protocol:
         estimator identifies the car before any controller acts. From rest the estimator
         identifies the car while the controller drives on its estimate, which the burn-in
         must outlast (:data:`EVALUATION_BURN_IN_SECONDS`); after the warm-up LQG starts
-        mid-drive, and its Kalman filter's slowest error modes take minutes to forget the
-        start (``docs/evaluation.md``, The start of the drive).
+        mid-drive from a zero estimate, which its Kalman filter forgets within seconds
+        (``docs/evaluation.md``, The start of the drive).
     env_kwargs : dict
         Further ``HalfCarConfig`` arguments (e.g. ``actuation``). The measurement is the
         registered id's (:data:`road_env.config.REGISTERED_MEASUREMENT`: sensor noise x1,

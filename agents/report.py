@@ -20,7 +20,8 @@ from agents.training import write_text_atomic
 if TYPE_CHECKING:
     from agents.evaluate import Protocol
 
-__all__ = ["format_table", "write_results", "seeds_section", "learned_families"]
+__all__ = ["format_table", "write_results", "seeds_section", "learned_families",
+           "recovery_lines"]
 
 _LEARNED = ("sac", "td3", "ppo")
 _MODES = ("blind", "estimated", "ica", "oracle_rear", "oracle")
@@ -46,6 +47,37 @@ def _interval(row: dict[str, Any], key: str) -> str:
     return f"{row[key]:.2f} [{row[key + '_lo']:.2f}, {row[key + '_hi']:.2f}]"
 
 
+def recovery_lines(learned: dict[str, dict[str, str]], scores: dict[str, np.ndarray],
+                   poi: list[dict[str, Any]], seed: int = 0) -> list[str]:
+    """Per learned recipe with blind, estimated and a reference (``oracle``, and
+    ``oracle_rear``, the perfect estimate): the fraction of the reference's IQM gain over
+    blind that the estimated preview recovers, with its interval, where the reference beats
+    blind (its probability of improvement in ``poi`` above 0.5 with 95 % confidence); else
+    that there is no gain to recover."""
+    from agents.aggregate import recovered_fraction
+
+    beats = {(r["x"], r["y"]): r for r in poi}
+    lines: list[str] = []
+    for algo, m in learned.items():
+        for ref, what in (("oracle", "oracle preview"),
+                          ("oracle_rear", "perfect estimate (oracle_rear)")):
+            if not {"blind", "estimated", ref} <= set(m):
+                continue
+            rec = recovered_fraction(scores[m["blind"]], scores[m["estimated"]],
+                                     scores[m[ref]], seed)
+            p = beats[(m[ref], m["blind"])]
+            if p["lo"] > 0.5:
+                lines += ["", f"{algo}: the estimated preview recovers {rec['fraction']:.2f} "
+                          f"[{rec['lo']:.2f}, {rec['hi']:.2f}] of the {what}'s IQM "
+                          f"gain over blind (that gain: {rec['oracle_gain']:+.3f})."]
+            else:
+                lines += ["", f"{algo}: the {what} does not beat blind (IQM gain "
+                          f"{rec['oracle_gain']:+.3f}, probability of improvement "
+                          f"{p['probability']:.2f} [{p['lo']:.2f}, {p['hi']:.2f}]), so there "
+                          "is no gain for the estimated preview to recover."]
+    return lines
+
+
 def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: Path,
                   plots: bool = True) -> str:
     """The markdown of the across-seeds statistics (:mod:`agents.aggregate`), with
@@ -56,7 +88,6 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
         interval_table,
         normalised_scores,
         plot_profiles,
-        recovered_fraction,
         task_means,
     )
 
@@ -99,21 +130,7 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
                   "interval:", "", "| X | Y | P(X > Y) |", "|---|---|---|"]
         lines += [f"| {r['x']} | {r['y']} | {r['probability']:.2f} [{r['lo']:.2f}, "
                   f"{r['hi']:.2f}] |" for r in poi]
-    for algo, m in learned.items():
-        for ref, what in (("oracle", "oracle preview"),
-                          ("oracle_rear", "perfect estimate (oracle_rear)")):
-            if not {"blind", "estimated", ref} <= set(m):
-                continue
-            rec = recovered_fraction(scores[m["blind"]], scores[m["estimated"]],
-                                     scores[m[ref]], protocol.seed)
-            if rec["oracle_gain"] > 0:
-                lines += ["", f"{algo}: the estimated preview recovers {rec['fraction']:.2f} "
-                          f"[{rec['lo']:.2f}, {rec['hi']:.2f}] of the {what}'s IQM "
-                          f"gain over blind (that gain: {rec['oracle_gain']:+.3f})."]
-            else:
-                lines += ["", f"{algo}: the {what}'s IQM is not above blind's (gain "
-                          f"{rec['oracle_gain']:+.3f}), so there is no gain for the estimated "
-                          "preview to recover."]
+    lines += recovery_lines(learned, scores, poi, protocol.seed)
     classes = list(protocol.classes)
     lines += ["", "The environment's own return per 10 s episode, mean over each class's "
               "cells (and over a family's runs); a learned family is marked where it does "
