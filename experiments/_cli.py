@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
+from collections.abc import Sequence
 
 
 def add_protocol_arguments(parser: argparse.ArgumentParser, *, episodes: int,
@@ -25,3 +28,9 @@ def check_protocol_arguments(parser: argparse.ArgumentParser,
     if args.episodes < 1 or args.seed < 0 or not args.episode_seconds > 0:
         parser.error(f"--episodes must be >= 1 (got {args.episodes}), --seed >= 0 (got "
                      f"{args.seed}), --episode-seconds > 0 (got {args.episode_seconds})")
+
+
+def command_line(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> str:
+    """The command as a user types it: the parser's ``prog`` and the arguments (``argv``, or
+    the process's own when None), quoted for a shell."""
+    return f"{parser.prog} " + shlex.join(list(sys.argv[1:] if argv is None else argv))

@@ -20,8 +20,6 @@ cells, per burn-in; and each LQG's slowest filter error mode.
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments._cli import add_protocol_arguments, check_protocol_arguments
+from experiments._cli import add_protocol_arguments, check_protocol_arguments, command_line
 from experiments._io import write_report
 
 __all__ = ["measure", "main"]
@@ -100,8 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--burn-ins must be finite numbers >= 0, got {args.burn_ins!r}")
     t0 = time.time()
     rows = measure(args.vehicle, burn_ins, args.episodes, args.seed, args.episode_seconds)
-    command = "python -m experiments.lqg_memory " + shlex.join(
-        list(sys.argv[1:] if argv is None else argv))
+    command = command_line(parser, argv)
     text = (f"# LQG's seat a_w later and later into a drive\n\nCommand: `{command}`\n\n"
             f"Vehicle {args.vehicle}; from rest, held-out roads of classes A, C, E at 20 m/s, "
             f"{args.episodes} per class (seed {args.seed}); seat a_w (m/s^2, mean of the "

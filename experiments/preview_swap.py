@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import shlex
 import sys
 import time
 from collections.abc import Sequence
@@ -32,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments._cli import add_protocol_arguments, check_protocol_arguments
+from experiments._cli import add_protocol_arguments, check_protocol_arguments, command_line
 from experiments._io import write_report
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -165,8 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     t0 = time.time()
     rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds, burn,
                args.warmup_seconds)
-    command = "python -m experiments.preview_swap " + shlex.join(
-        list(sys.argv[1:] if argv is None else argv))
+    command = command_line(parser, argv)
     text = (f"# Estimated-preview agents given the true preview\n\nCommand: `{command}`\n\n"
             f"Vehicle {args.vehicle}; the evaluation protocol's held-out roads "
             f"({args.episodes} episode(s) of {args.episode_seconds:g} s per cell, seed "

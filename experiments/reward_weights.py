@@ -19,14 +19,13 @@ kept by train.py (``model.zip``, the best on its validation roads).
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from experiments._cli import add_protocol_arguments, check_protocol_arguments
+from experiments._cli import add_protocol_arguments, check_protocol_arguments, command_line
 from experiments._io import write_report
 
 REFERENCES = ("lqr", "added-damping")
@@ -117,8 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--agents: {path!r} is not a train.py run directory (no config.json)")
     t0 = time.time()
     rows = score_all(args.vehicle, args.agents, args.episodes, args.seed, args.episode_seconds)
-    command = "python -m experiments.reward_weights " + shlex.join(
-        list(sys.argv[1:] if argv is None else argv))
+    command = command_line(parser, argv)
     text = (f"# Runs scored by the classical controllers' tuning criterion\n\nCommand: "
             f"`{command}`\n\nVehicle {args.vehicle}; the tuning protocol of agents.tuning "
             f"(training-range roads, {args.episodes} episode(s) of {args.episode_seconds:g} s "
