@@ -75,26 +75,33 @@ def score_all(vehicle: str, agents: Sequence[str | Path], episodes: int = 2, see
     for path in agents:
         agent = TrainedAgent(path)
         res = rollout(agent, protocol, keep_traces=False)
-        rows.append(row(Path(path).name, agent.family, res, weights=_weights(agent)))
+        rows.append(row(Path(path).name, agent.family, res, weights=_weights(agent),
+                        seed=int(agent.config["seed"]),
+                        learning_rate=str(agent.config["hyperparams"].get("learning_rate"))))
     return rows
 
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
-    """The rows as a markdown table, with a column for each weight that some run trained
-    with at another value than the environment's."""
+    """The rows as a markdown table: each run's training seed, its learning rate where the
+    runs' differ, and a column for each weight that some run trained with at another value
+    than the environment's."""
     from road_env.config import HalfCarConfig
 
     defaults = HalfCarConfig()
-    shown = [k for k in WEIGHTS
-             if any(r["weights"][k] != getattr(defaults, k) for r in rows if "weights" in r)]
-    lines = ["| run | what | " + "".join(f"{k} | " for k in shown)
+    runs = [r for r in rows if "weights" in r]
+    shown = [k for k in WEIGHTS if any(r["weights"][k] != getattr(defaults, k) for r in runs)]
+    rates = len({r["learning_rate"] for r in runs}) > 1
+    lines = ["| run | what | seed | " + ("learning rate | " if rates else "")
+             + "".join(f"{k} | " for k in shown)
              + "seat a_w | Δ seat a_w | Δ tyre load | over rattle | return | tuning score |",
-             "|---|---|" + "---|" * len(shown) + "---|---|---|---|---|---|"]
+             "|---|---|---|" + "---|" * (len(shown) + rates) + "---|---|---|---|---|---|"]
     for r in rows:
-        weights = "".join(f"{r['weights'][k]:g} | " if "weights" in r else " | "
-                          for k in shown)
+        run = "weights" in r
+        cells = (f"{r['seed']} | " if run else " | ") + (
+            (f"{r['learning_rate']} | " if run else " | ") if rates else "")
+        cells += "".join(f"{r['weights'][k]:g} | " if run else " | " for k in shown)
         lines.append(
-            f"| {r['name']} | {r['what']} | {weights}"
+            f"| {r['name']} | {r['what']} | {cells}"
             f"{r['seat_a_w']:.3f} | {100 * r['d_seat_a_w']:+.1f} % "
             f"| {100 * r['d_tyre_load']:+.1f} % | {100 * r['travel_over']:.1f} % "
             f"| {r['return']:.1f} | {r['score']:+.3f} |")

@@ -28,9 +28,24 @@ def test_runs_are_scored_with_the_weights_they_trained_on(tmp_path):
     assert rows["run"]["weights"]["w_travel"] == 0.2
     assert rows["run"]["weights"]["w_comfort"] == 1.0
     text = (out / "results.md").read_text()
-    assert "| run | what | w_travel | seat a_w |" in text  # the one weight set away from 1
-    assert "| run | ppo_linear_custom-blind | 0.2 |" in text
-    assert "| passive | reference |  |" in text
+    # the training seed, then the one weight set away from 1; one learning rate: no column
+    assert "| run | what | seed | w_travel | seat a_w |" in text
+    assert "| run | ppo_linear_custom-blind | 0 | 0.2 |" in text
+    assert "| passive | reference |  |  |" in text
+
+
+def test_the_table_shows_the_learning_rate_where_the_runs_differ():
+    base = {"what": "f", "seat_a_w": 0.1, "d_seat_a_w": -0.5, "d_tyre_load": 0.0,
+            "travel_over": 0.01, "return": -1.0, "score": -0.5}
+    weights = {"w_comfort": 1.0, "w_travel": 1.0, "w_tyre_load": 1.0, "w_actuator": 0.01}
+    rows = [{"name": "passive", **base},
+            {"name": "a", **base, "weights": weights, "seed": 1000, "learning_rate": "0.001"},
+            {"name": "b", **base, "weights": weights, "seed": 1001, "learning_rate": "lin_1e-3"}]
+    text = reward_weights.table(rows)
+    assert text.splitlines()[0].startswith("| run | what | seed | learning rate | seat a_w |")
+    assert "| a | f | 1000 | 0.001 | 0.100 |" in text
+    assert "| b | f | 1001 | lin_1e-3 | 0.100 |" in text
+    assert "| passive | reference" not in text and "| passive | f |  |  | 0.100 |" in text
 
 
 @pytest.mark.parametrize("argv", [["--episodes", "0"], ["--seed", "-1"],
