@@ -16,6 +16,7 @@ ROOT = Path(train.__file__).resolve().parent
 
 @pytest.mark.parametrize("algo, name", [("ppo", "ppo"), ("ppo", "ppo_linear"),
                                        ("ppo", "ppo_linear_10m"), ("ppo", "ppo_linear_comfort"),
+                                       ("ppo", "ppo_linear_comfort_halflr"),
                                        ("sac", "sac"), ("td3", "td3")])
 def test_shipped_recipes_parse_and_build_their_model(algo, name):
     recipe = load_recipe(ROOT / "hyperparams" / f"{name}.yml", algo)
@@ -30,6 +31,17 @@ def test_shipped_recipes_parse_and_build_their_model(algo, name):
     model = train.builder_of(recipe)(recipe.policy, venv, device="cpu", **kwargs)
     assert model.gamma == recipe.algo_kwargs["gamma"]
     venv.close()
+
+
+def test_the_half_learning_rate_recipe_is_the_comfort_recipe_at_half_its_rate():
+    import yaml
+
+    def entry(name):
+        return yaml.safe_load((ROOT / "hyperparams" / f"{name}.yml").read_text())[ENV_ID]
+
+    comfort, half = entry("ppo_linear_comfort"), entry("ppo_linear_comfort_halflr")
+    assert half.pop("learning_rate") == comfort.pop("learning_rate") / 2
+    assert half == comfort
 
 
 @pytest.mark.parametrize("entry, message", [
