@@ -17,6 +17,7 @@ ROOT = Path(train.__file__).resolve().parent
 @pytest.mark.parametrize("algo, name", [("ppo", "ppo"), ("ppo", "ppo_linear"),
                                        ("ppo", "ppo_linear_10m"), ("ppo", "ppo_linear_comfort"),
                                        ("ppo", "ppo_linear_comfort_halflr"),
+                                       ("ppo", "ppo_linear_comfort_halflr_10m"),
                                        ("sac", "sac"), ("td3", "td3")])
 def test_shipped_recipes_parse_and_build_their_model(algo, name):
     recipe = load_recipe(ROOT / "hyperparams" / f"{name}.yml", algo)
@@ -42,6 +43,17 @@ def test_the_half_learning_rate_recipe_is_the_comfort_recipe_at_half_its_rate():
     comfort, half = entry("ppo_linear_comfort"), entry("ppo_linear_comfort_halflr")
     assert half.pop("learning_rate") == comfort.pop("learning_rate") / 2
     assert half == comfort
+
+
+def test_the_10m_half_learning_rate_recipe_differs_only_in_its_budget():
+    import yaml
+
+    def entry(name):
+        return yaml.safe_load((ROOT / "hyperparams" / f"{name}.yml").read_text())[ENV_ID]
+
+    half, longer = entry("ppo_linear_comfort_halflr"), entry("ppo_linear_comfort_halflr_10m")
+    assert (half.pop("n_timesteps"), longer.pop("n_timesteps")) == (5e6, 1e7)
+    assert longer == half
 
 
 @pytest.mark.parametrize("entry, message", [
