@@ -13,12 +13,14 @@ protocol's cells (:meth:`agents.evaluate.Protocol.cells`).
   protocol-average seat a_w) among those with at most the same information (blind <=
   estimated <= oracle: an agent with more information could run the weaker controller
   itself; every estimator's preview counts as estimated),
-  :func:`best_classical`.
+  :func:`best_classical`; for a trained agent with a preview, the trained blind agents of
+  its recipe and training seed, :func:`blind_references`.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,8 +30,8 @@ from agents.baselines import CONTROLLERS
 if TYPE_CHECKING:
     from agents.evaluate import Protocol
 
-__all__ = ["INFO_ORDER", "best_classical", "ci95", "compare", "paired_change",
-           "protocol_mean", "summarise"]
+__all__ = ["INFO_ORDER", "best_classical", "blind_references", "ci95", "compare",
+           "paired_change", "protocol_mean", "summarise"]
 
 INFO_ORDER = {"blind": 0, "estimated": 1, "oracle_rear": 2, "oracle": 3}
 """Information of each observation mode, least first."""
@@ -99,6 +101,26 @@ def protocol_mean(res: dict, metric: str, n_cells: int) -> float:
     return float(np.mean(vals))
 
 
+def _seed_of(name: str) -> str | None:
+    match = re.search(r"-s(\d+)\)?$", name)
+    return match.group(1) if match else None
+
+
+def blind_references(results: dict[str, dict], name: str) -> list[str]:
+    """The trained blind agents a trained agent with a preview is paired with.
+
+    Those of its recipe (family ``<recipe>-blind`` for its ``<recipe>-<mode>``) and its
+    training seed (the ``-s<N>`` ending the names); of its recipe when none has its seed;
+    every trained blind agent when its recipe has none.
+    """
+    blind = [k for k, r in results.items()
+             if k not in CONTROLLERS and r["observation"] == "blind"]
+    recipe = results[name].get("family", name).rpartition("-")[0]
+    same = [k for k in blind if results[k].get("family", k).rpartition("-")[0] == recipe]
+    seeded = [k for k in same if _seed_of(k) is not None and _seed_of(k) == _seed_of(name)]
+    return seeded or same or blind
+
+
 def best_classical(results: dict[str, dict], name: str, n_cells: int) -> str | None:
     """Best classical controller (lowest protocol seat a_w) with at most ``name``'s info."""
     level = INFO_ORDER[results[name]["observation"]]
@@ -116,7 +138,7 @@ def compare(results: dict[str, dict[str, Any]], protocol: Protocol) -> list[dict
     travel max the paired mean change and its 95 % half-width (fractions), plus the
     per-cell changes of seat a_w (``cells``). References: ``passive``, the best classical
     controller with at most the same information, and, for trained agents of the
-    ``estimated``/``oracle`` mode, the trained ``blind`` agents.
+    preview (any mode but ``blind``), its :func:`blind_references`.
     """
     n_cells = len(protocol.cells())
     rows = []
@@ -130,8 +152,7 @@ def compare(results: dict[str, dict[str, Any]], protocol: Protocol) -> list[dict
         if best is not None and best not in (name, "passive"):
             refs.append(best)
         if name not in CONTROLLERS and res["observation"] != "blind":
-            refs += [k for k, r in results.items()
-                     if k not in CONTROLLERS and r["observation"] == "blind"]
+            refs += blind_references(results, name)
         for ref in refs:
             row: dict[str, Any] = {"controller": name, "reference": ref,
                                    "best_classical": ref == best}

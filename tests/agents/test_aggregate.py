@@ -69,3 +69,22 @@ def test_probability_of_improvement_is_rliables():
         assert probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
     same = rng.normal(size=(5, 6))
     assert probability_of_improvement(same, same) == 0.5
+
+
+def test_a_preview_agent_is_paired_with_the_blind_agent_of_its_recipe_and_seed():
+    from agents.statistics import blind_references
+
+    def run(family, observation):
+        return {"family": family, "observation": observation}
+
+    results = {"passive": run("passive", "blind"),
+               "ppo-blind-s0": run("ppo-blind", "blind"),
+               "ppo-blind-s1": run("ppo-blind", "blind"),
+               "ppo_linear-blind-s1": run("ppo_linear-blind", "blind"),
+               "ppo-oracle-s1": run("ppo-oracle", "oracle"),
+               "ppo-estimated-s7": run("ppo-estimated", "estimated"),
+               "this run (sac-estimated-s0)": run("sac-estimated", "estimated")}
+    assert blind_references(results, "ppo-oracle-s1") == ["ppo-blind-s1"]
+    assert blind_references(results, "ppo-estimated-s7") == ["ppo-blind-s0", "ppo-blind-s1"]
+    assert blind_references(results, "this run (sac-estimated-s0)") == [
+        "ppo-blind-s0", "ppo-blind-s1", "ppo_linear-blind-s1"]
