@@ -34,24 +34,20 @@ def test_shipped_recipes_parse_and_build_their_model(algo, name):
     venv.close()
 
 
-def test_the_half_learning_rate_recipe_is_the_comfort_recipe_at_half_its_rate():
+def _entry(name: str) -> dict:
     import yaml
 
-    def entry(name):
-        return yaml.safe_load((ROOT / "hyperparams" / f"{name}.yml").read_text())[ENV_ID]
+    return yaml.safe_load((ROOT / "hyperparams" / f"{name}.yml").read_text())[ENV_ID]
 
-    comfort, half = entry("ppo_linear_comfort"), entry("ppo_linear_comfort_halflr")
+
+def test_the_half_learning_rate_recipe_is_the_comfort_recipe_at_half_its_rate():
+    comfort, half = _entry("ppo_linear_comfort"), _entry("ppo_linear_comfort_halflr")
     assert half.pop("learning_rate") == comfort.pop("learning_rate") / 2
     assert half == comfort
 
 
 def test_the_10m_half_learning_rate_recipe_differs_only_in_its_budget():
-    import yaml
-
-    def entry(name):
-        return yaml.safe_load((ROOT / "hyperparams" / f"{name}.yml").read_text())[ENV_ID]
-
-    half, longer = entry("ppo_linear_comfort_halflr"), entry("ppo_linear_comfort_halflr_10m")
+    half, longer = _entry("ppo_linear_comfort_halflr"), _entry("ppo_linear_comfort_halflr_10m")
     assert (half.pop("n_timesteps"), longer.pop("n_timesteps")) == (5e6, 1e7)
     assert longer == half
 
