@@ -378,8 +378,9 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
 
 def evaluate(controllers: dict[str, Any], protocol: Protocol) -> dict[str, dict[str, Any]]:
     """:func:`rollout` of every controller on the same protocol (each result with the
-    controller's ``family``)."""
-    return {name: {**rollout(ctrl, protocol), "family": getattr(ctrl, "family", name)}
+    controller's ``family`` and, for a trained agent, its ``train_seed``)."""
+    return {name: {**rollout(ctrl, protocol), "family": getattr(ctrl, "family", name),
+                   "train_seed": getattr(ctrl, "config", {}).get("seed")}
             for name, ctrl in controllers.items()}
 
 

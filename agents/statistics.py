@@ -20,7 +20,6 @@ protocol's cells (:meth:`agents.evaluate.Protocol.cells`).
 from __future__ import annotations
 
 import math
-import re
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -101,23 +100,19 @@ def protocol_mean(res: dict, metric: str, n_cells: int) -> float:
     return float(np.mean(vals))
 
 
-def _seed_of(name: str) -> str | None:
-    match = re.search(r"-s(\d+)\)?$", name)
-    return match.group(1) if match else None
-
-
 def blind_references(results: dict[str, dict], name: str) -> list[str]:
     """The trained blind agents a trained agent with a preview is paired with.
 
     Those of its recipe (family ``<recipe>-blind`` for its ``<recipe>-<mode>``) and its
-    training seed (the ``-s<N>`` ending the names); of its recipe when none has its seed;
-    every trained blind agent when its recipe has none.
+    training seed (``train_seed``, from the run's configuration); of its recipe when none has
+    its seed; every trained blind agent when its recipe has none.
     """
     blind = [k for k, r in results.items()
              if k not in CONTROLLERS and r["observation"] == "blind"]
     recipe = results[name].get("family", name).rpartition("-")[0]
     same = [k for k in blind if results[k].get("family", k).rpartition("-")[0] == recipe]
-    seeded = [k for k in same if _seed_of(k) is not None and _seed_of(k) == _seed_of(name)]
+    seed = results[name].get("train_seed")
+    seeded = [k for k in same if seed is not None and results[k].get("train_seed") == seed]
     return seeded or same or blind
 
 

@@ -74,16 +74,16 @@ def test_probability_of_improvement_is_rliables():
 def test_a_preview_agent_is_paired_with_the_blind_agent_of_its_recipe_and_seed():
     from agents.statistics import blind_references
 
-    def run(family, observation):
-        return {"family": family, "observation": observation}
+    def run(family, observation, seed=None):
+        return {"family": family, "observation": observation, "train_seed": seed}
 
     results = {"passive": run("passive", "blind"),
-               "ppo-blind-s0": run("ppo-blind", "blind"),
-               "ppo-blind-s1": run("ppo-blind", "blind"),
-               "ppo_linear-blind-s1": run("ppo_linear-blind", "blind"),
-               "ppo-oracle-s1": run("ppo-oracle", "oracle"),
-               "ppo-estimated-s7": run("ppo-estimated", "estimated"),
-               "this run (sac-estimated-s0)": run("sac-estimated", "estimated")}
+               "ppo-blind-s0": run("ppo-blind", "blind", 0),
+               "ppo-blind-s1": run("ppo-blind", "blind", 1),
+               "ppo_linear-blind-s1": run("ppo_linear-blind", "blind", 1),
+               "ppo-oracle-s1": run("ppo-oracle", "oracle", 1),
+               "ppo-estimated-s7": run("ppo-estimated", "estimated", 7),
+               "this run (sac-estimated-s0)": run("sac-estimated", "estimated", 0)}
     assert blind_references(results, "ppo-oracle-s1") == ["ppo-blind-s1"]
     assert blind_references(results, "ppo-estimated-s7") == ["ppo-blind-s0", "ppo-blind-s1"]
     assert blind_references(results, "this run (sac-estimated-s0)") == [
