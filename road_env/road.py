@@ -297,16 +297,6 @@ def read_grid(y, first, n, lo, margin, s, out):
             out[k] = (f1 - f0) / (x1 - x0) * (x - x0) + f0
 
 
-@njit(inline="always")
-def _front_at(j, front, start, first, hist, hist_len):
-    """Front sample j: from this piece, from the history before it, or the flat approach."""
-    if j < 0:
-        return first
-    if j >= start:
-        return front[j - start]
-    return hist[hist_len - (start - j)]
-
-
 @njit(cache=True, nogil=True)
 def rear_samples(front, start, m, frac, first, hist, hist_len, out):
     """Rear-wheel samples of the front samples ``front`` beginning at time index ``start``:
@@ -315,14 +305,35 @@ def rear_samples(front, start, m, frac, first, hist, hist_len, out):
     first sample. Updates ``hist``; returns its new length."""
     n = front.size
     cap = hist.size
-    for r in range(n):
-        k = start + r
-        if k - m < 0:  # the flat approach
+    # Rear sample r reads front samples j = start + r - m and j - 1. Up to r = m, they may
+    # lie before the drive (the flat approach) or before this piece (the history); from
+    # r = m + 1 on, both lie in this piece. The lookups are written out in the loops (a
+    # helper taking the arrays would cost reference counting on every sample).
+    head = min(n, m + 1)
+    for r in range(head):
+        j = start + r - m
+        if j < 0:  # the flat approach
             out[r] = first
             continue
-        hi = _front_at(k - m, front, start, first, hist, hist_len)
-        out[r] = hi if frac == 0.0 else (
-            (1.0 - frac) * hi + frac * _front_at(k - m - 1, front, start, first, hist, hist_len))
+        if j >= start:
+            hi = front[j - start]
+        else:
+            hi = hist[hist_len - (start - j)]
+        if frac != 0.0:
+            if j - 1 < 0:
+                lo = first
+            elif j - 1 >= start:
+                lo = front[j - 1 - start]
+            else:
+                lo = hist[hist_len - (start - j + 1)]
+            hi = (1.0 - frac) * hi + frac * lo
+        out[r] = hi
+    if frac == 0.0:
+        for r in range(head, n):
+            out[r] = front[r - m]
+    else:
+        for r in range(head, n):
+            out[r] = (1.0 - frac) * front[r - m] + frac * front[r - m - 1]
     # The history the next piece reads: the last `cap` front samples.
     total = hist_len + n
     keep = min(cap, total)
