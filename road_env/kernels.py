@@ -6,7 +6,7 @@ force, or to a damper coefficient for the semi-active dampers); for each of the
 step (:func:`road_env.dynamics.newmark_block`, SIMD over the lanes), run the seat
 acceleration through the causal Wk filter and add the substep's reward terms
 (:func:`road_env.reward.accumulate_lanes`); then observe
-(:func:`road_env.observation.observe_one`). A member whose Newton step fails is left as it
+(:func:`road_env.observation.observe_rows`). A member whose Newton step fails is left as it
 was before the control step.
 
 The kernels release the GIL: :class:`road_env.core.HalfCarCore` steps a large batch as
@@ -63,7 +63,7 @@ from road_env.layout import (
     StepSettings,
     read_step_settings,
 )
-from road_env.observation import measure_one, observe_one
+from road_env.observation import add_measurement_noise, observe_rows
 from road_env.reward import ACCUMULATED_TERMS, REWARD_TERMS, STATUS_BUMP_STOP, accumulate_lanes
 
 __all__ = ["BATCH_FIELDS", "StepBatch", "StepSettings", "STATUS_MESSAGES", "step_batch",
@@ -184,13 +184,12 @@ def _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
     nsec = sos.shape[0]
     for ln in range(LANES):
         i = mem[min(b + ln, m - 1)]
-        s = state[i]
         for r in range(STATE_U):  # X, V, A: the block's first rows
-            blk[(B_X + r) * LANES + ln] = s[r]
-        blk[B_U1 * LANES + ln] = s[STATE_U]
-        blk[B_U2 * LANES + ln] = s[STATE_U + 1]
-        blk[B_COEF1 * LANES + ln] = s[STATE_C]
-        blk[B_COEF2 * LANES + ln] = s[STATE_C + 1]
+            blk[(B_X + r) * LANES + ln] = state[i, r]
+        blk[B_U1 * LANES + ln] = state[i, STATE_U]
+        blk[B_U2 * LANES + ln] = state[i, STATE_U + 1]
+        blk[B_COEF1 * LANES + ln] = state[i, STATE_C]
+        blk[B_COEF2 * LANES + ln] = state[i, STATE_C + 1]
         # The one place where an action becomes a command: the force u = clip(a, -1, 1)
         # max_force, or the damper coefficient from damper_min (a = -1) to damper_max (+1).
         a1 = min(1.0, max(-1.0, action[i, 0]))
@@ -227,15 +226,14 @@ def _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
         power[i] = 0.0
         # A failed Newton step leaves the member as it was before the control step.
         if code != STATUS_NEWTON_FAILED and code != STATUS_NONFINITE:
-            s = state[i]
             for r in range(STATE_U):
-                s[r] = blk[(B_X + r) * LANES + ln]
-            s[STATE_U] = blk[B_U1 * LANES + ln]
-            s[STATE_U + 1] = blk[B_U2 * LANES + ln]
-            s[STATE_C] = blk[B_COEF1 * LANES + ln]
-            s[STATE_C + 1] = blk[B_COEF2 * LANES + ln]
-            s[STATE_CMD] = blk[B_CMD1 * LANES + ln]
-            s[STATE_CMD + 1] = blk[B_CMD2 * LANES + ln]
+                state[i, r] = blk[(B_X + r) * LANES + ln]
+            state[i, STATE_U] = blk[B_U1 * LANES + ln]
+            state[i, STATE_U + 1] = blk[B_U2 * LANES + ln]
+            state[i, STATE_C] = blk[B_COEF1 * LANES + ln]
+            state[i, STATE_C + 1] = blk[B_COEF2 * LANES + ln]
+            state[i, STATE_CMD] = blk[B_CMD1 * LANES + ln]
+            state[i, STATE_CMD + 1] = blk[B_CMD2 * LANES + ln]
             for q in range(nsec):
                 zi[i, q, 0] = blk[(B_WK_STATE + 2 * q) * LANES + ln]
                 zi[i, q, 1] = blk[(B_WK_STATE + 2 * q + 1) * LANES + ln]
@@ -295,7 +293,7 @@ def step_kernel(measure, action, active, batch):
     order), rewards (N,), iters, status, power (N,) the actuators' mean power over the
     control step (W, see :func:`_actuate_lanes`), sensors, obs and road_now (N, 2) the true
     road under the wheels. With ``measure`` each active member's sensors and measured speed
-    get the noise of the next row of its block (:func:`road_env.observation.measure_one`:
+    get the noise of the next row of its block (:func:`road_env.observation.add_measurement_noise`:
     noise (N, steps, width), noise_pos (N,), noise_rms (N_SENSORS,), speed_biased (N,)).
     ``pc`` is None (every car is the vehicle of p, mdiag, cmat, kbar) or (N, CAR_CONSTANTS)
     the per-car constants of :mod:`road_env.layout` (each car its own vehicle). Returns the
@@ -337,15 +335,15 @@ def step_kernel(measure, action, active, batch):
     for b in range(0, m, LANES):
         _step_block(mem, b, m, blk, action, state, zi, road, k, sos, cfg, terms,
                     rewards, iters, status, power, kt, ct, md, c, nmt, pc)
-    spent = 0
-    for r in range(m):
-        i = mem[r]
+    rows = mem[:m]
+    for i in rows:
         steps[i] += 1
-        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
-                    road_now)
-        if measure:
-            spent += measure_one(i, noise, noise_pos, noise_rms, inv_scales, sensors, obs,
-                                 cfg.speed_noise, speed_biased, speed)
+    observe_rows(rows, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
+                 road_now)
+    spent = 0
+    if measure:
+        spent = add_measurement_noise(rows, noise, noise_pos, noise_rms, inv_scales, sensors,
+                                      obs, cfg.speed_noise, speed_biased, speed)
     return spent
 
 

@@ -34,7 +34,6 @@ from numba import njit
 
 from road_env.dynamics import model_constants
 from road_env.layout import (
-    N_DOF,
     STATE_A,
     STATE_C,
     STATE_CMD,
@@ -43,7 +42,7 @@ from road_env.layout import (
     STATE_X,
     read_step_settings,
 )
-from road_env.simulation import SENSOR_CHANNELS, sensor_row
+from road_env.simulation import SENSOR_CHANNELS, sensor_values
 
 __all__ = [
     "OBSERVATION_MODES",
@@ -136,99 +135,100 @@ def observation_layout(observation: str, preview_steps: int,
 
 
 @njit(cache=True, nogil=True)
-def observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
-                road_now):
-    """Sensors (physical) and scaled observation of member i from its state and road (the
-    estimated preview is written by :func:`write_estimate`), and the true road under its
-    wheels now into ``road_now[i]`` (front, rear). ``c`` is the vehicle's
+def observe_rows(rows, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
+                 road_now):
+    """Sensors (physical) and scaled observation of the members ``rows`` from their state
+    and road (the estimated preview is written by :func:`write_estimate`), and the true road
+    under their wheels now into ``road_now`` (front, rear). ``c`` is the vehicle's
     :class:`road_env.dynamics.ModelConstants`, ``cfg`` the step kernel's
-    :class:`road_env.layout.StepSettings`."""
-    road_now[i, 0] = road[i, k[i], 0]
-    road_now[i, 1] = road[i, k[i], 1]
-    s = state[i]
-    sensor_row(s[STATE_X:STATE_X + N_DOF], s[STATE_V:STATE_V + N_DOF],
-               s[STATE_A:STATE_A + N_DOF], c.l_1, c.l_2, sensors[i])
-    for c in range(N_SENSORS):
-        obs[i, c] = sensors[i, c] * inv_scales[c]
-    if cfg.semi:  # the damper coefficients acting now, then the commanded ones (the last
-        inv_c = 1.0 / cfg.damper_max  # two entries), over damper_max
-        obs[i, FORCE_ENTRY] = s[STATE_C] * inv_c
-        obs[i, FORCE_ENTRY + 1] = s[STATE_C + 1] * inv_c
-        last = obs.shape[1] - N_COMMANDED
-        obs[i, last] = s[STATE_CMD] * inv_c
-        obs[i, last + 1] = s[STATE_CMD + 1] * inv_c
-    else:
-        inv_f = 1.0 / cfg.max_force
-        obs[i, FORCE_ENTRY] = s[STATE_U] * inv_f
-        obs[i, FORCE_ENTRY + 1] = s[STATE_U + 1] * inv_f
-    obs[i, SPEED_ENTRY] = speed[i] * (1.0 / SPEED_SCALE)
-    mode = cfg.mode
-    if mode != MODE_BLIND:
-        nsub = cfg.nsub
-        npv = cfg.preview_steps
-        oracle = mode == MODE_ORACLE  # the front preview too
-        truth = oracle or mode == MODE_ORACLE_REAR  # the estimated mode's entries, true
-        rear_now = road[i, k[i], 1]  # preview and front entry are relative to it
-        for m in range(npv):
-            valid = m + 1 <= n_valid[i]
-            j = k[i] + (m + 1) * nsub
-            obs[i, N_BLIND + m] = (road[i, j, 1] - rear_now) * (1.0 / ROAD_SCALE) if (
-                truth and valid) else 0.0
-            obs[i, N_BLIND + npv + m] = 1.0 if valid else 0.0
-            if oracle:
-                obs[i, N_BLIND + 2 * npv + 1 + m] = (road[i, j, 0] - rear_now) * (
-                    1.0 / ROAD_SCALE)
-        obs[i, N_BLIND + 2 * npv] = (road[i, k[i], 0] - rear_now) * (
-            1.0 / ROAD_SCALE) if truth else 0.0
-    for c in range(obs.shape[1]):
-        if obs[i, c] > OBS_BOUND:
-            obs[i, c] = OBS_BOUND
-        elif obs[i, c] < -OBS_BOUND:
-            obs[i, c] = -OBS_BOUND
+    :class:`road_env.layout.StepSettings`. The loop over the members is here, not in the
+    callers: a call per member would cost reference counting on every array argument."""
+    for i in rows:
+        road_now[i, 0] = road[i, k[i], 0]
+        road_now[i, 1] = road[i, k[i], 1]
+        # The state's entries are read by index (a view of the row would cost reference
+        # counting in this per-member function).
+        x, v, a = STATE_X, STATE_V, STATE_A
+        vals = sensor_values(state[i, x + 1], state[i, x + 2], state[i, x + 3], state[i, x + 4],
+                             state[i, v + 1], state[i, v + 2], state[i, v + 3], state[i, v + 4],
+                             state[i, a], state[i, a + 1], state[i, a + 2], state[i, a + 3],
+                             state[i, a + 4], c.l_1, c.l_2)
+        for ch in range(N_SENSORS):
+            sensors[i, ch] = vals[ch]
+            obs[i, ch] = vals[ch] * inv_scales[ch]
+        if cfg.semi:  # the damper coefficients acting now, then the commanded ones (the last
+            inv_c = 1.0 / cfg.damper_max  # two entries), over damper_max
+            obs[i, FORCE_ENTRY] = state[i, STATE_C] * inv_c
+            obs[i, FORCE_ENTRY + 1] = state[i, STATE_C + 1] * inv_c
+            last = obs.shape[1] - N_COMMANDED
+            obs[i, last] = state[i, STATE_CMD] * inv_c
+            obs[i, last + 1] = state[i, STATE_CMD + 1] * inv_c
+        else:
+            inv_f = 1.0 / cfg.max_force
+            obs[i, FORCE_ENTRY] = state[i, STATE_U] * inv_f
+            obs[i, FORCE_ENTRY + 1] = state[i, STATE_U + 1] * inv_f
+        obs[i, SPEED_ENTRY] = speed[i] * (1.0 / SPEED_SCALE)
+        mode = cfg.mode
+        if mode != MODE_BLIND:
+            nsub = cfg.nsub
+            npv = cfg.preview_steps
+            oracle = mode == MODE_ORACLE  # the front preview too
+            truth = oracle or mode == MODE_ORACLE_REAR  # the estimated mode's entries, true
+            rear_now = road[i, k[i], 1]  # preview and front entry are relative to it
+            for m in range(npv):
+                valid = m + 1 <= n_valid[i]
+                j = k[i] + (m + 1) * nsub
+                obs[i, N_BLIND + m] = (road[i, j, 1] - rear_now) * (1.0 / ROAD_SCALE) if (
+                    truth and valid) else 0.0
+                obs[i, N_BLIND + npv + m] = 1.0 if valid else 0.0
+                if oracle:
+                    obs[i, N_BLIND + 2 * npv + 1 + m] = (road[i, j, 0] - rear_now) * (
+                        1.0 / ROAD_SCALE)
+            obs[i, N_BLIND + 2 * npv] = (road[i, k[i], 0] - rear_now) * (
+                1.0 / ROAD_SCALE) if truth else 0.0
+        for ch in range(obs.shape[1]):
+            if obs[i, ch] > OBS_BOUND:
+                obs[i, ch] = OBS_BOUND
+            elif obs[i, ch] < -OBS_BOUND:
+                obs[i, ch] = -OBS_BOUND
 
 
 @njit(cache=True)
 def observe_members(idx, state, road, k, speed, n_valid, p, inv_scales, settings, sensors,
                     obs, road_now):
-    """:func:`observe_one` for every member of idx (``p`` the vehicle's record
+    """:func:`observe_rows` of the members idx (``p`` the vehicle's record
     ``VehicleParams.as_record()``, ``settings`` the ``record`` of the step settings)."""
-    c = model_constants(p)
-    cfg = read_step_settings(settings)
-    for i in idx:
-        observe_one(i, state, road, k, speed, n_valid, c, inv_scales, cfg, sensors, obs,
-                    road_now)
+    observe_rows(idx, state, road, k, speed, n_valid, model_constants(p), inv_scales,
+                 read_step_settings(settings), sensors, obs, road_now)
 
 
-@njit(inline="always")
-def measure_one(i, block, pos, rms, inv_scales, sensors, obs, speed_noise, speed_biased,
-                speed_measured):
-    """Measurement noise of member i from its block of standard normals (``block``
-    (n, steps, width), ``pos`` (n,) the next row): the sensor noise (``rms`` > 0: the first
-    N_SENSORS columns), then the speed noise (``speed_noise`` > 0: the last column,
-    ``speed_measured = speed_biased (1 + speed_noise z)``). Rescales the observation;
-    returns whether the member has used its block up (it needs a new one)."""
-    k = pos[i]
-    if rms.max() > 0.0:
-        for c in range(N_SENSORS):
-            sensors[i, c] += block[i, k, c] * rms[c]
-            obs[i, c] = min(OBS_BOUND, max(-OBS_BOUND, sensors[i, c] * inv_scales[c]))
-    if speed_noise > 0.0:
-        speed_measured[i] = speed_biased[i] * (1.0 + speed_noise * block[i, k, block.shape[2] - 1])
-        obs[i, SPEED_ENTRY] = min(OBS_BOUND, max(-OBS_BOUND,
-                                                 speed_measured[i] * (1.0 / SPEED_SCALE)))
-    pos[i] = k + 1
-    return k + 1 >= block.shape[1]
-
-
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def add_measurement_noise(idx, block, pos, rms, inv_scales, sensors, obs, speed_noise,
                           speed_biased, speed_measured):
-    """:func:`measure_one` of members idx; returns how many of them have used their block
-    up."""
+    """Measurement noise of the members idx from their blocks of standard normals
+    (``block`` (n, steps, width), ``pos`` (n,) each member's next row): the sensor noise
+    (``rms`` > 0: the first N_SENSORS columns), then the speed noise (``speed_noise`` > 0:
+    the last column, ``speed_measured = speed_biased (1 + speed_noise z)``). Rescales the
+    observation; returns how many of the members have used their block up (they need a new
+    one)."""
+    noisy = False
+    for c in range(N_SENSORS):  # not rms.max(): an array method costs reference counting
+        noisy = noisy or rms[c] > 0.0
     spent = 0
-    for r in range(idx.shape[0]):
-        spent += measure_one(idx[r], block, pos, rms, inv_scales, sensors, obs, speed_noise,
-                             speed_biased, speed_measured)
+    for i in idx:
+        k = pos[i]
+        if noisy:
+            for c in range(N_SENSORS):
+                sensors[i, c] += block[i, k, c] * rms[c]
+                obs[i, c] = min(OBS_BOUND, max(-OBS_BOUND, sensors[i, c] * inv_scales[c]))
+        if speed_noise > 0.0:
+            speed_measured[i] = speed_biased[i] * (
+                1.0 + speed_noise * block[i, k, block.shape[2] - 1])
+            obs[i, SPEED_ENTRY] = min(OBS_BOUND, max(-OBS_BOUND,
+                                                     speed_measured[i] * (1.0 / SPEED_SCALE)))
+        pos[i] = k + 1
+        if k + 1 >= block.shape[1]:
+            spent += 1
     return spent
 
 

@@ -49,19 +49,24 @@ SENSOR_CHANNELS = (
 )
 
 
+@njit(inline="always")
+def sensor_values(x1, x2, x3, x4, v1, v2, v3, v4, a0, a1, a2, a3, a4, l1, l2):
+    """What the car measures (the channels of :data:`SENSOR_CHANNELS`, a 9-tuple) from the
+    displacements ``x1..x4``, velocities ``v1..v4`` and accelerations ``a0..a4`` of one state
+    (:data:`road_env.layout.DOF` order; Eq. 1-2 for the mounts)."""
+    m1, m2 = mounts(x1, x2, l1, l2)
+    r1, r2 = mounts(v1, v2, l1, l2)
+    g1, g2 = mounts(a1, a2, l1, l2)
+    return m1 - x3, m2 - x4, r1 - v3, r2 - v4, g1, g2, a0, a3, a4
+
+
 @njit(cache=True)
 def sensor_row(x, v, a, l1, l2, out):
-    """What the car measures, from one state (Eq. 1-2 for the mounts), into out (9,)."""
-    x1, x2 = mounts(x[1], x[2], l1, l2)
-    v1, v2 = mounts(v[1], v[2], l1, l2)
-    out[0] = x1 - x[3]
-    out[1] = x2 - x[4]
-    out[2] = v1 - v[3]
-    out[3] = v2 - v[4]
-    out[4], out[5] = mounts(a[1], a[2], l1, l2)
-    out[6] = a[0]
-    out[7] = a[3]
-    out[8] = a[4]
+    """:func:`sensor_values` of one state (x, v, a: (5,)), into out (9,)."""
+    vals = sensor_values(x[1], x[2], x[3], x[4], v[1], v[2], v[3], v[4], a[0], a[1], a[2],
+                         a[3], a[4], l1, l2)
+    for c in range(len(vals)):
+        out[c] = vals[c]
 
 
 @njit(cache=True)
