@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from road_env.comfort import sos_step
+from road_env.comfort import sos_step_at
 
 __all__ = ["ALIAS_GAIN", "blend_reference", "lagrange4", "preview_from_history", "ring_row"]
 
@@ -45,49 +45,51 @@ def lagrange4(mu):
 
 
 @njit(cache=True)
-def preview_from_history(hist, p, avail, lag, row):
-    """Rear road at t + m dt, m = 0..P, into ``row[2:]``: the front estimate ``lag - m``
-    samples ago from the ring ``hist`` (newest at ``p``, ``avail`` older samples), by
-    4-point Lagrange interpolation (linear near the ends of the history); entries at or
-    beyond the delay repeat ``row[0]``, the front estimate now. ``0 <= p < len(hist)`` and
-    ``avail < len(hist)``."""
-    length = hist.shape[0]
-    for m in range(row.shape[0] - 2):
+def preview_from_history(hist, i, p, avail, lag, out, r):
+    """Rear road at t + m dt, m = 0..P, into ``out[r, 2:]``: the front estimate ``lag - m``
+    samples ago from member i's ring ``hist[i]`` (newest at ``p``, ``avail`` older samples),
+    by 4-point Lagrange interpolation (linear near the ends of the history); entries at or
+    beyond the delay repeat ``out[r, 0]``, the front estimate now. ``0 <= p < L`` and
+    ``avail < L``, with ``L = hist.shape[1]``. The rows are indexed here, not passed as
+    views (a view costs reference counting on every call)."""
+    length = hist.shape[1]
+    for m in range(out.shape[1] - 2):
         back = lag - m
         if back <= 0.0:
-            row[2 + m] = row[0]
+            out[r, 2 + m] = out[r, 0]
             continue
         if back > avail:
             back = float(avail)
         b0 = int(math.floor(back))
         mu = back - b0
-        e0 = hist[ring_row(p - b0, length)]
+        e0 = hist[i, ring_row(p - b0, length)]
         if b0 + 1 > avail:
-            row[2 + m] = e0
+            out[r, 2 + m] = e0
             continue
-        e1 = hist[ring_row(p - b0 - 1, length)]
+        e1 = hist[i, ring_row(p - b0 - 1, length)]
         if b0 < 1 or b0 + 2 > avail:
-            row[2 + m] = (1.0 - mu) * e0 + mu * e1
+            out[r, 2 + m] = (1.0 - mu) * e0 + mu * e1
             continue
-        em = hist[ring_row(p - b0 + 1, length)]
-        e2 = hist[ring_row(p - b0 - 2, length)]
+        em = hist[i, ring_row(p - b0 + 1, length)]
+        e2 = hist[i, ring_row(p - b0 - 2, length)]
         wm, w0, w1, w2 = lagrange4(mu)
-        row[2 + m] = wm * em + w0 * e0 + w1 * e1 + w2 * e2
+        out[r, 2 + m] = wm * em + w0 * e0 + w1 * e1 + w2 * e2
 
 
 @njit(cache=True)
-def blend_reference(row, lag, sos, z, enabled):
-    """Correct the preview's reference ``row[2]`` (the front history read at ``lag``
-    samples) with the rear corner's own estimate ``row[1]`` in its high band: ``row[2] +=
-    w HP(row[1] - row[2])``, ``HP`` the high-pass ``sos`` (state ``z``, filtered every call so
-    that it stays continuous), ``w = min(1, ALIAS_GAIN sin^2(pi mu))`` with ``mu`` the
-    fraction of a sample in ``lag``. The front samples carry road content from above the
-    Nyquist frequency, which a read between samples puts at the wrong phase (an error of
-    ``ALIAS_GAIN sin^2(pi mu)`` times its power); the rear samples are taken where the rear
-    wheel is, so they carry it right. The high-pass keeps the two corners' independent
-    low-frequency errors out of the preview entries."""
-    d = sos_step(sos, z, row[1] - row[2])
+def blend_reference(out, r, lag, sos, z, i, enabled):
+    """Correct the preview's reference ``out[r, 2]`` (the front history read at ``lag``
+    samples) with the rear corner's own estimate ``out[r, 1]`` in its high band: ``out[r, 2]
+    += w HP(out[r, 1] - out[r, 2])``, ``HP`` the high-pass ``sos`` (member i's state
+    ``z[i]`` (n_sec, 2), filtered every call so that it stays continuous), ``w = min(1,
+    ALIAS_GAIN sin^2(pi mu))`` with ``mu`` the fraction of a sample in ``lag``. The front
+    samples carry road content from above the Nyquist frequency, which a read between
+    samples puts at the wrong phase (an error of ``ALIAS_GAIN sin^2(pi mu)`` times its
+    power); the rear samples are taken where the rear wheel is, so they carry it right. The
+    high-pass keeps the two corners' independent low-frequency errors out of the preview
+    entries."""
+    d = sos_step_at(sos, z, i, out[r, 1] - out[r, 2])
     if enabled:
         mu = lag - math.floor(lag)
         s = math.sin(math.pi * mu)
-        row[2] += min(1.0, ALIAS_GAIN * s * s) * d
+        out[r, 2] += min(1.0, ALIAS_GAIN * s * s) * d

@@ -133,6 +133,7 @@ channel): no inertial sensor observes road elevation at very low frequency.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -175,6 +176,13 @@ __all__ = ["OnlineRoadEstimator"]
 _THREADED_BATCH = 256
 _THREADS = max(1, min(8, os.cpu_count() or 1))
 _POOL: list[ThreadPoolExecutor] = []  # one pool per process, made on first use
+
+
+@functools.lru_cache(maxsize=8)
+def _thread_parts(n: int) -> tuple[slice, ...]:
+    """Contiguous parts of n members, one per thread (kept: a batch's size rarely changes)."""
+    bounds = np.linspace(0, n, _THREADS + 1).round().astype(int)
+    return tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True))
 
 
 class OnlineRoadEstimator:
@@ -462,8 +470,7 @@ class OnlineRoadEstimator:
         if not _POOL:
             _POOL.append(ThreadPoolExecutor(max_workers=_THREADS - 1,
                                             thread_name_prefix="road-estimator"))
-        bounds = np.linspace(0, idx.size, _THREADS + 1).round().astype(int)
-        parts = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        parts = _thread_parts(idx.size)
         jobs = [_POOL[0].submit(_update_kernel,
                                 *self._kernel_args(idx[p], s[p], f[p], v[p], out[p]))
                 for p in parts[1:]]

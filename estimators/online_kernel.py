@@ -18,7 +18,7 @@ from numba.experimental import structref
 from numpy.typing import NDArray
 from scipy.signal import bilinear
 
-from road_env.comfort import sos_section, sos_step
+from road_env.comfort import sos_section, sos_step_at
 from road_env.layout import ArrayStructType, record_reader
 
 from ._checks import check_batch
@@ -124,10 +124,13 @@ def _set_lag(i, lag, lead, taps, k0, dstate):
     k0[i] = _fd_taps(lag + lead, taps[i])
 
 
-@njit(cache=True)
-def _bq(c, z, x):
-    """Row c (6,) of a biquad table, state z (2,): :func:`road_env.comfort.sos_section`."""
-    y, z[0], z[1] = sos_section(c[0], c[1], c[2], c[4], c[5], x, z[0], z[1])
+@njit(inline="always")
+def _bq(c, k, z, i, j, x):
+    """Row k of a biquad table c (n, 6), state ``z[i, j]`` (2,):
+    :func:`road_env.comfort.sos_section`. The arrays are indexed here, not passed as views
+    of their rows: a view costs reference counting on every call."""
+    y, z[i, j, 0], z[i, j, 1] = sos_section(c[k, 0], c[k, 1], c[k, 2], c[k, 4], c[k, 5], x,
+                                            z[i, j, 0], z[i, j, 1])
     return y
 
 
@@ -408,28 +411,31 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
     arow = np.empty(N_FREE)
     zrow = np.empty(N_FREE)
     fv = np.empty(N_CORNER)
+    # The fit-band and instrument-band states as stacks of filter states, one per member,
+    # corner (and channel), for sos_step_at.
+    zb_at = zb.reshape(zb.shape[0] * 2 * N_CORNER, zb.shape[3], 2)
+    zi_at = zi.reshape(zi.shape[0] * 2, zi.shape[2], 2)
     for r in range(idx.shape[0]):
         i = idx[r]
-        s = sensors[r]
         u1 = force[r, 0]
         u2 = force[r, 1]
-        reg[0] = s[0]
-        reg[1] = s[1]
-        reg[2] = s[2]
-        reg[3] = s[3]
+        reg[0] = sensors[r, 0]
+        reg[1] = sensors[r, 1]
+        reg[2] = sensors[r, 2]
+        reg[3] = sensors[r, 3]
         reg[4] = u1
         reg[5] = u2
-        reg[6] = s[6]
-        reg[7] = s[0] * s[0]
-        reg[8] = s[1] * s[1]
-        reg[9] = s[0] * s[0] * s[0]
-        reg[10] = s[1] * s[1] * s[1]
+        reg[6] = sensors[r, 6]
+        reg[7] = sensors[r, 0] * sensors[r, 0]
+        reg[8] = sensors[r, 1] * sensors[r, 1]
+        reg[9] = sensors[r, 0] * sensors[r, 0] * sensors[r, 0]
+        reg[10] = sensors[r, 1] * sensors[r, 1] * sensors[r, 1]
         # Body relation on high-passed rows (L); every corner channel below is filtered by
         # L twice (L^2), the same on all of them, so the corner relation still holds.
         for j in range(N_BODY):
-            hreg[j] = _bq(bq[_F_HP], zf[i, j], reg[j])
-        hs1 = _bq(bq[_F_HP], zf[i, 11], s[4])
-        hs2 = _bq(bq[_F_HP], zf[i, 12], s[5])
+            hreg[j] = _bq(bq, _F_HP, zf, i, j, reg[j])
+        hs1 = _bq(bq, _F_HP, zf, i, 11, sensors[r, 4])
+        hs2 = _bq(bq, _F_HP, zf, i, 12, sensors[r, 5])
         for j in range(N_BODY):
             for q in range(j, N_BODY):
                 b_aa[i, j, q] = lam_b * b_aa[i, j, q] + hreg[j] * hreg[q]
@@ -451,21 +457,21 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
         else:
             acc1 = hs1
             acc2 = hs2
-        zb1 = _bq(bq[_F_LP], zf[i, 13], acc1)
-        zb2 = _bq(bq[_F_LP], zf[i, 14], acc2)
+        zb1 = _bq(bq, _F_LP, zf, i, 13, acc1)
+        zb2 = _bq(bq, _F_LP, zf, i, 14, acc2)
         # Zero-order-hold force: exact minus bilinear double integral = (dt/2) L/s.
-        iu1 = 0.5 * dt * _bq(bq[_F_INT], zf[i, 15], hreg[4])
-        iu2 = 0.5 * dt * _bq(bq[_F_INT], zf[i, 16], hreg[5])
+        iu1 = 0.5 * dt * _bq(bq, _F_INT, zf, i, 15, hreg[4])
+        iu2 = 0.5 * dt * _bq(bq, _F_INT, zf, i, 16, hreg[5])
         if model:
             zb1 += gain[i, 4, 0] * iu1 + gain[i, 5, 0] * iu2
             zb2 += gain[i, 4, 1] * iu1 + gain[i, 5, 1] * iu2
         # Corner channels (L^2) [z_w, wheel acc, deflection, rate, force].
         for c in range(2):
-            hh = _bq(bq[_F_HP], zf[i, 17 + c], s[7 + c])
-            x[c, 1] = _bq(bq[_F_HP], zf[i, 19 + c], hh)
-            x[c, 2] = _bq(bq[_F_HP], zf[i, 21 + c], hreg[c])
-            x[c, 3] = _bq(bq[_F_HP], zf[i, 23 + c], hreg[2 + c])
-            x[c, 4] = _bq(bq[_F_HP], zf[i, 25 + c], hreg[4 + c])
+            hh = _bq(bq, _F_HP, zf, i, 17 + c, sensors[r, 7 + c])
+            x[c, 1] = _bq(bq, _F_HP, zf, i, 19 + c, hh)
+            x[c, 2] = _bq(bq, _F_HP, zf, i, 21 + c, hreg[c])
+            x[c, 3] = _bq(bq, _F_HP, zf, i, 23 + c, hreg[2 + c])
+            x[c, 4] = _bq(bq, _F_HP, zf, i, 25 + c, hreg[4 + c])
         x[0, 0] = zb1 - x[0, 2]
         x[1, 0] = zb2 - x[1, 2]
         p = pos[i]
@@ -473,8 +479,9 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
             est = 0.0
             for j in range(N_CORNER):
                 est += coef[i, c, j] * x[c, j]
-                ring[i, p, c, j] = sos_step(fit_sos, zb[i, c, j], x[c, j])
-            iring[i, p, c] = sos_step(ins_sos, zi[i, c], x[c, 0])
+                ring[i, p, c, j] = sos_step_at(fit_sos, zb_at, (2 * i + c) * N_CORNER + j,
+                                               x[c, j])
+            iring[i, p, c] = sos_step_at(ins_sos, zi_at, 2 * i + c, x[c, 0])
             out[r, c] = est
         ering[i, p] = out[r, 0]
         pos[i] = (p + 1) % length
@@ -501,15 +508,14 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                 for j in range(N_CORNER - 1):
                     arow[j] = ring[i, p, 1, j + 1]
                     arow[N_CORNER - 1 + j] = -fv[j + 1]
-                pk = cand[i, c]
                 t = 0
                 for j in range(N_FREE):
                     aj = arow[j]
                     for m in range(j, N_FREE):
-                        pk[t] = lam_x * pk[t] + aj * arow[m]
+                        cand[i, c, t] = lam_x * cand[i, c, t] + aj * arow[m]
                         t += 1
-                    pk[_N_TRI + j] = lam_x * pk[_N_TRI + j] + aj * y
-                pk[_N_PACK - 1] = lam_x * pk[_N_PACK - 1] + y * y
+                    cand[i, c, _N_TRI + j] = lam_x * cand[i, c, _N_TRI + j] + aj * y
+                cand[i, c, _N_PACK - 1] = lam_x * cand[i, c, _N_PACK - 1] + y * y
             dstate[i, _D_CAND_ROWS] += 1.0
         # Delay-relation row at time t - lead (rear) vs t - lead - tau (front); unknowns
         # [rear a_w, dl, rate, u, front a_w, dl, rate, u]. The front corner is read
@@ -517,7 +523,8 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
         if k > cfg.delay_start:
             rear = (p - lead) % length
             front = (p - k0[i] + half - 1) % length
-            fv[:] = 0.0
+            for j in range(N_CORNER):
+                fv[j] = 0.0
             q = front
             for o in range(2 * half):
                 t = taps[i, o]
@@ -566,8 +573,8 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                      or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows))):
             _refit_delay(i, cfg.ridge, cfg.iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
                          ready)
-        preview_from_history(ering[i], p, count[i] - 1, dstate[i, _D_LAG], out[r])
-        blend_reference(out[r], dstate[i, _D_LAG], ref_sos, zr[i], cfg.rear_blend > 0.0)
+        preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
+        blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
         for c in range(out.shape[1]):  # never hand out a non-finite value
             if not math.isfinite(out[r, c]):
                 out[r, c] = 0.0

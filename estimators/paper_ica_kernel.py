@@ -71,7 +71,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, wheelbase, dt
             out[r, c] = demix[i, c, _FRONT] * x_f + demix[i, c, _REAR] * x_r
         q = steps[i] % hlen
         ering[i, q] = out[r, _FRONT]
-        preview_from_history(ering[i], q, min(steps[i], hlen - 1), lag[i], out[r])
+        preview_from_history(ering, i, q, min(steps[i], hlen - 1), lag[i], out, r)
         for c in range(out.shape[1]):
             if not math.isfinite(out[r, c]):
                 out[r, c] = 0.0

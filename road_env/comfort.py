@@ -35,6 +35,7 @@ __all__ = [
     "comfort_category",
     "iso2631",
     "sos_step",
+    "sos_step_at",
     "wk_response",
     "wk_sos",
     "wk_weighted",
@@ -363,11 +364,23 @@ def sos_section(b0: float, b1: float, b2: float, a1: float, a2: float, x: float,
     return out, b1 * x - a1 * out + z1, b2 * x - a2 * out
 
 
+@numba.njit(inline="always")
+def sos_step_at(sos: np.ndarray, z: np.ndarray, r: int, x: float) -> float:
+    """:func:`sos_step` with the state ``z[r]`` of a stack of states ``z`` (n, n_sections,
+    2), indexed in place: the same arithmetic without a view of the row, which in compiled
+    loops over many filters costs numba's reference counting on every call."""
+    y = x
+    for k in range(sos.shape[0]):
+        y, z[r, k, 0], z[r, k, 1] = sos_section(sos[k, 0], sos[k, 1], sos[k, 2], sos[k, 4],
+                                                sos[k, 5], y, z[r, k, 0], z[r, k, 1])
+    return y
+
+
 @numba.njit(cache=True)
 def _sos_step_batch(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
     """``y[i] = sos_step(sos, zi[i], x[i])`` for every batch member i."""
     for i in range(x.shape[0]):
-        y[i] = sos_step(sos, zi[i], x[i])
+        y[i] = sos_step_at(sos, zi, i, x[i])
 
 
 class WkFilter:

@@ -28,7 +28,7 @@ def test_the_preview_reads_a_cubic_history_exactly_between_samples(newest, lag):
     ring = _ring(cubic(-np.arange(avail + 1.0)[::-1]), length, newest)
     row = np.zeros(previews + 3)
     row[0] = 99.0  # the front estimate now
-    preview_from_history(ring, newest, avail, lag, row)
+    preview_from_history(ring[None], 0, newest, avail, lag, row[None], 0)
     for m in range(previews + 1):
         back = lag - m
         if back <= 0.0:
@@ -45,11 +45,12 @@ def test_near_the_oldest_sample_the_read_is_linear_and_never_beyond_it():
     samples = np.array([4.0, 1.0, 2.0, 8.0, 0.0, 3.0])  # oldest first; 5 steps back: 4.0
     ring = _ring(samples, length, 9)
     row = np.zeros(5)
-    preview_from_history(ring, 9, avail, 4.25, row)
+    preview_from_history(ring[None], 0, 9, avail, 4.25, row[None], 0)
     # m = 0: 4.25 back, between 1.0 (4 back) and 4.0 (5 back, the oldest): linear.
     assert row[2] == pytest.approx(0.75 * 1.0 + 0.25 * 4.0)
     row = np.zeros(3)
-    preview_from_history(ring, 9, avail, 9.0, row)  # beyond the history: its oldest sample
+    # Beyond the history: its oldest sample.
+    preview_from_history(ring[None], 0, 9, avail, 9.0, row[None], 0)
     assert row[2] == 4.0
 
 
@@ -57,8 +58,8 @@ def test_the_reference_blend_weighs_the_rear_estimate_by_the_reads_aliasing_erro
     passthrough = np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
     for lag, weight in ((10.0, 0.0), (10.5, 1.0), (10.1, 4.0 * np.sin(0.1 * np.pi) ** 2)):
         row = np.array([0.0, 2.0, 1.0])
-        blend_reference(row, lag, passthrough, np.zeros((1, 2)), True)
+        blend_reference(row[None], 0, lag, passthrough, np.zeros((1, 1, 2)), 0, True)
         assert row[2] == pytest.approx(1.0 + weight * (2.0 - 1.0))
     row = np.array([0.0, 2.0, 1.0])
-    blend_reference(row, 10.5, passthrough, np.zeros((1, 2)), False)
+    blend_reference(row[None], 0, 10.5, passthrough, np.zeros((1, 1, 2)), 0, False)
     assert row[2] == 1.0
