@@ -18,11 +18,12 @@ registered defaults unless a row says otherwise (10 ms control step, 10 Newmark 
 * the first ``gym.make`` + ``reset`` + ``step`` in a new process, with numba's compiled
   cache empty and after a first run.
 
-Each figure is the best of ``--repeats`` runs, ours and the reference's taken alternately,
-so that a busy machine hurts both alike. Rows ``blind`` use ``observation="blind"``;
-``estimated`` the registered default (the road preview of the default estimator);
-``semi-active`` and ``randomised`` the blind observation with ``actuation="semi_active"``
-and with ``params_distribution="default"``.
+Each figure is the best of ``--repeats`` runs. Within each repeat, the reference and every
+mode of one kind (the single env; the vector env at one N) run in turn, one after the
+other, so that a machine whose speed drifts hurts each of them, and each ratio, alike.
+Rows ``blind`` use ``observation="blind"``; ``estimated`` the registered default (the road
+preview of the default estimator); ``semi-active`` and ``randomised`` the blind
+observation with ``actuation="semi_active"`` and with ``params_distribution="default"``.
 """
 
 from __future__ import annotations
@@ -156,25 +157,27 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{name:38s} {ours[0]:13,.0f} {ref[0]:12,.0f} {ours[0] / ref[0]:7.3f}  "
               f"{ours[1]:12,.0f} {ref[1]:12,.0f} {ours[1] / ref[1]:7.3f}")
 
-    steps = 2 * args.episodes * 1000
-    for mode, kwargs in MODES.items():
-        ours, ref = [], []
-        for _ in range(args.repeats):
-            ours.append(_single(ENV_ID, steps, np.zeros(2, np.float32), **kwargs))
-            ref.append(_single("Pendulum-v1", steps, np.zeros(1, np.float32)))
-        best = _best(ours)
-        rates[f"single env {mode}"] = best[0]
-        row(f"single env, {mode} / Pendulum-v1", best, _best(ref))
-    for n in (1, 64, 1024):
+    kinds = [("single env", "Pendulum-v1", None)] + [
+        (f"vector N={n}", "CartPole-v1", n) for n in (1, 64, 1024)]
+    for kind, ref_id, n in kinds:
         steps = (args.episodes if n == 1024 else 2 * args.episodes) * 1000
-        for mode, kwargs in MODES.items():
-            ours, ref = [], []
-            for _ in range(args.repeats):
-                ours.append(_vector(ENV_ID, n, steps, np.zeros((n, 2), np.float32), **kwargs))
-                ref.append(_vector("CartPole-v1", n, steps, np.zeros(n, np.int64)))
-            best = _best(ours)
-            rates[f"vector N={n} {mode}"] = best[0]
-            row(f"vector N={n}, {mode} / CartPole-v1", best, _best(ref))
+        runs: dict[str, list[tuple[float, float]]] = {name: [] for name in ["ref", *MODES]}
+        for _ in range(args.repeats):  # the reference and every mode in turn
+            if n is None:
+                runs["ref"].append(_single(ref_id, steps, np.zeros(1, np.float32)))
+                for mode, kwargs in MODES.items():
+                    runs[mode].append(_single(ENV_ID, steps, np.zeros(2, np.float32),
+                                              **kwargs))
+            else:
+                runs["ref"].append(_vector(ref_id, n, steps, np.zeros(n, np.int64)))
+                for mode, kwargs in MODES.items():
+                    runs[mode].append(_vector(ENV_ID, n, steps, np.zeros((n, 2), np.float32),
+                                              **kwargs))
+        ref = _best(runs["ref"])
+        for mode in MODES:
+            best = _best(runs[mode])
+            rates[f"{kind} {mode}"] = best[0]
+            row(f"{kind}, {mode} / {ref_id}", best, ref)
     print()
     for kind in ("single env", "vector N=1", "vector N=64", "vector N=1024"):
         for mode in ("estimated", "semi-active", "randomised"):
