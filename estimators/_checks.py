@@ -47,7 +47,8 @@ def check_indices(indices: object, n_envs: int) -> np.ndarray:
 @njit(cache=True)
 def check_batch(idx, sensors, force, speed, min_speed, n_envs, started):
     """0 if a streaming estimator's update batch is valid, else the :data:`BATCH_ERRORS`
-    code of the first problem."""
+    code of the first problem. The samples are T per member, in time order: ``sensors``
+    (k, T, 9), ``force`` (k, T, 2), ``speed`` (k, T) (one update: T = 1)."""
     seen = np.zeros(n_envs, dtype=np.bool_)
     for r in range(idx.shape[0]):
         if idx[r] < 0 or idx[r] >= n_envs:
@@ -57,15 +58,17 @@ def check_batch(idx, sensors, force, speed, min_speed, n_envs, started):
         seen[idx[r]] = True
         if not started[idx[r]]:
             return 3
-        if not (speed[r] >= min_speed and speed[r] < math.inf):
-            return 6
+        for t in range(speed.shape[1]):
+            if not (speed[r, t] >= min_speed and speed[r, t] < math.inf):
+                return 6
     for r in range(idx.shape[0]):
-        for c in range(sensors.shape[1]):
-            if not math.isfinite(sensors[r, c]):
-                return 4
-        for c in range(force.shape[1]):
-            if not math.isfinite(force[r, c]):
-                return 5
+        for t in range(sensors.shape[1]):
+            for c in range(sensors.shape[2]):
+                if not math.isfinite(sensors[r, t, c]):
+                    return 4
+            for c in range(force.shape[2]):
+                if not math.isfinite(force[r, t, c]):
+                    return 5
     return 0
 
 

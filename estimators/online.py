@@ -512,8 +512,7 @@ class OnlineRoadEstimator:
         ValueError
             Bad indices, wrong shapes, non-finite values, a member never reset.
         """
-        idx = indices if (isinstance(indices, np.ndarray) and indices.dtype == np.int64
-                          and indices.ndim == 1) else self._check_indices(indices)
+        idx = self._indices(indices)
         s = np.ascontiguousarray(sensors, dtype=np.float64)
         f = np.ascontiguousarray(force, dtype=np.float64)
         k = idx.shape[0]
@@ -524,16 +523,52 @@ class OnlineRoadEstimator:
         v = np.asarray(speed, dtype=np.float64)
         if v.shape != (k,):
             raise ValueError(f"speed must have shape ({k},); got {v.shape}")
+        return self._feed(idx, s.reshape(k, 1, N_SENSORS), f.reshape(k, 1, 2), v.reshape(k, 1))
+
+    def update_sequence(self, indices: ArrayLike, sensors: ArrayLike, force: ArrayLike,
+                        speed: ArrayLike) -> None:
+        """Feed T samples per member, in time order: what T calls of :meth:`update` do,
+        without their estimates (the environment's warm-up drive feeds its samples so).
+
+        ``sensors`` (k, T, 9), ``force`` (k, T, 2) and ``speed`` (k, T) are the arguments
+        of T updates, stacked along axis 1. Each member's samples run one after the other
+        in the compiled update. A rejected call (the errors of :meth:`update`) changes
+        nothing.
+        """
+        idx = self._indices(indices)
+        s = np.ascontiguousarray(sensors, dtype=np.float64)
+        f = np.ascontiguousarray(force, dtype=np.float64)
+        v = np.ascontiguousarray(speed, dtype=np.float64)
+        k = idx.shape[0]
+        if s.ndim != 3 or s.shape[0] != k or s.shape[2] != N_SENSORS:
+            raise ValueError(f"sensors must have shape ({k}, T, {N_SENSORS}); got {s.shape}")
+        n = s.shape[1]
+        if f.shape != (k, n, 2):
+            raise ValueError(f"force must have shape ({k}, {n}, 2); got {f.shape}")
+        if v.shape != (k, n):
+            raise ValueError(f"speed must have shape ({k}, {n}); got {v.shape}")
+        if n:
+            self._feed(idx, s, f, v)
+
+    def _indices(self, indices: ArrayLike) -> np.ndarray:
+        return indices if (isinstance(indices, np.ndarray) and indices.dtype == np.int64
+                           and indices.ndim == 1) else self._check_indices(indices)
+
+    def _feed(self, idx: np.ndarray, s: np.ndarray, f: np.ndarray,
+              v: np.ndarray) -> NDArray[np.float64]:
+        """The compiled update of samples ``s`` (k, T, 9), ``f`` (k, T, 2), ``v`` (k, T);
+        returns the estimates after the last one (k, P + 3)."""
+        k = idx.shape[0]
         unset = None
         if self._n_unset:
             if k and not (v.min() >= self.min_speed and v.max() < math.inf):
                 raise ValueError(
                     f"speed must be finite and >= min_speed={self.min_speed:g} m/s; got "
-                    f"{v.tolist()}")
+                    f"{v.ravel().tolist()}")
             inside = (idx >= 0) & (idx < self.n_envs)  # the kernel rejects the others
             unset = inside & ~self._delay_set[np.where(inside, idx, 0)]
             if unset.any():
-                self._set_delay(idx[unset], v[unset])
+                self._set_delay(idx[unset], v[unset, 0])
         out = np.empty((k, self.preview_steps + 3))
         if k >= _THREADED_BATCH and _THREADS > 1:
             code = self._update_threaded(idx, s, f, v, out)
@@ -543,5 +578,5 @@ class OnlineRoadEstimator:
             if unset is not None:
                 self._delay_set[idx[unset]] = False  # a rejected call changes nothing
                 self._n_unset = int((~self._delay_set).sum())
-            raise ValueError(batch_error(code, self.min_speed, idx, v))
+            raise ValueError(batch_error(code, self.min_speed, idx, v.ravel()))
         return out

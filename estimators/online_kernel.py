@@ -369,7 +369,11 @@ def _kernel_state(arrays):
 
 @njit(cache=True, nogil=True)
 def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
-    """One sample per member: filters, fit rows, periodic refit, estimates and preview.
+    """T samples per member, in time order: filters, fit rows, periodic refit, estimates
+    and preview. ``sensors`` (k, T, 9), ``force`` (k, T, 2), ``speed`` (k, T) (an update:
+    T = 1); ``out`` (k, P + 3) holds the estimates after each member's last sample. The
+    members are independent, so a member's T samples run one after the other (its state
+    stays in the cache), which gives what T calls of one sample each give.
 
     ``st`` is the estimator's :class:`_KernelState`; its arrays are read into locals of the
     same names first. Returns 0, or the error code of
@@ -417,167 +421,168 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
     zi_at = zi.reshape(zi.shape[0] * 2, zi.shape[2], 2)
     for r in range(idx.shape[0]):
         i = idx[r]
-        u1 = force[r, 0]
-        u2 = force[r, 1]
-        reg[0] = sensors[r, 0]
-        reg[1] = sensors[r, 1]
-        reg[2] = sensors[r, 2]
-        reg[3] = sensors[r, 3]
-        reg[4] = u1
-        reg[5] = u2
-        reg[6] = sensors[r, 6]
-        reg[7] = sensors[r, 0] * sensors[r, 0]
-        reg[8] = sensors[r, 1] * sensors[r, 1]
-        reg[9] = sensors[r, 0] * sensors[r, 0] * sensors[r, 0]
-        reg[10] = sensors[r, 1] * sensors[r, 1] * sensors[r, 1]
-        # Body relation on high-passed rows (L); every corner channel below is filtered by
-        # L twice (L^2), the same on all of them, so the corner relation still holds.
-        for j in range(N_BODY):
-            hreg[j] = _bq(bq, _F_HP, zf, i, j, reg[j])
-        hs1 = _bq(bq, _F_HP, zf, i, 11, sensors[r, 4])
-        hs2 = _bq(bq, _F_HP, zf, i, 12, sensors[r, 5])
-        for j in range(N_BODY):
-            for q in range(j, N_BODY):
-                b_aa[i, j, q] = lam_b * b_aa[i, j, q] + hreg[j] * hreg[q]
-            b_ay[i, j, 0] = lam_b * b_ay[i, j, 0] + hreg[j] * hs1
-            b_ay[i, j, 1] = lam_b * b_ay[i, j, 1] + hreg[j] * hs2
-        # Mount accelerations: the fitted body model (denoised) or the measured ones, before
-        # the first body fit and while a force acts that the fit was solved on too few rows
-        # of (its force gains are unknown); double-integrated by L/s^2 (the gains and the
-        # choice change only the input, so neither causes a step in the displacement).
-        forced = u1 != 0.0 or u2 != 0.0
-        frows[i, 0] = lam_b * frows[i, 0] + (1.0 if forced else 0.0)
-        model = body_ok[i] and (not forced or frows[i, 1] >= cfg.force_rows)
-        if model:
-            acc1 = 0.0
-            acc2 = 0.0
+        for ts in range(sensors.shape[1]):  # the member's samples in time order
+            u1 = force[r, ts, 0]
+            u2 = force[r, ts, 1]
+            reg[0] = sensors[r, ts, 0]
+            reg[1] = sensors[r, ts, 1]
+            reg[2] = sensors[r, ts, 2]
+            reg[3] = sensors[r, ts, 3]
+            reg[4] = u1
+            reg[5] = u2
+            reg[6] = sensors[r, ts, 6]
+            reg[7] = sensors[r, ts, 0] * sensors[r, ts, 0]
+            reg[8] = sensors[r, ts, 1] * sensors[r, ts, 1]
+            reg[9] = sensors[r, ts, 0] * sensors[r, ts, 0] * sensors[r, ts, 0]
+            reg[10] = sensors[r, ts, 1] * sensors[r, ts, 1] * sensors[r, ts, 1]
+            # Body relation on high-passed rows (L); every corner channel below is filtered by
+            # L twice (L^2), the same on all of them, so the corner relation still holds.
             for j in range(N_BODY):
-                acc1 += gain[i, j, 0] * hreg[j]
-                acc2 += gain[i, j, 1] * hreg[j]
-        else:
-            acc1 = hs1
-            acc2 = hs2
-        zb1 = _bq(bq, _F_LP, zf, i, 13, acc1)
-        zb2 = _bq(bq, _F_LP, zf, i, 14, acc2)
-        # Zero-order-hold force: exact minus bilinear double integral = (dt/2) L/s.
-        iu1 = 0.5 * dt * _bq(bq, _F_INT, zf, i, 15, hreg[4])
-        iu2 = 0.5 * dt * _bq(bq, _F_INT, zf, i, 16, hreg[5])
-        if model:
-            zb1 += gain[i, 4, 0] * iu1 + gain[i, 5, 0] * iu2
-            zb2 += gain[i, 4, 1] * iu1 + gain[i, 5, 1] * iu2
-        # Corner channels (L^2) [z_w, wheel acc, deflection, rate, force].
-        for c in range(2):
-            hh = _bq(bq, _F_HP, zf, i, 17 + c, sensors[r, 7 + c])
-            x[c, 1] = _bq(bq, _F_HP, zf, i, 19 + c, hh)
-            x[c, 2] = _bq(bq, _F_HP, zf, i, 21 + c, hreg[c])
-            x[c, 3] = _bq(bq, _F_HP, zf, i, 23 + c, hreg[2 + c])
-            x[c, 4] = _bq(bq, _F_HP, zf, i, 25 + c, hreg[4 + c])
-        x[0, 0] = zb1 - x[0, 2]
-        x[1, 0] = zb2 - x[1, 2]
-        p = pos[i]
-        for c in range(2):
-            est = 0.0
-            for j in range(N_CORNER):
-                est += coef[i, c, j] * x[c, j]
-                ring[i, p, c, j] = sos_step_at(fit_sos, zb_at, (2 * i + c) * N_CORNER + j,
-                                               x[c, j])
-            iring[i, p, c] = sos_step_at(ins_sos, zi_at, 2 * i + c, x[c, 0])
-            out[r, c] = est
-        ering[i, p] = out[r, 0]
-        pos[i] = (p + 1) % length
-        if count[i] < length:
-            count[i] += 1
-        steps[i] += 1
-        k = steps[i]
-        # Candidate fits: the delay relation by least squares, rear now against the front
-        # `centre + (c - 1) spacing` samples ago (4-point Lagrange reads, which at the
-        # coarse candidates' integer lags are the samples themselves).
-        if k > cfg.delay_start:
-            for c in range(N_CAND):
-                back = dstate[i, _D_CENTRE] + (c - 1) * dstate[i, _D_SPACING]
-                b0 = int(math.floor(back))
-                wm, w0, w1, w2 = lagrange4(back - b0)
-                qm = ring_row(p - b0 + 1, length)
-                q0 = ring_row(p - b0, length)
-                q1 = ring_row(q0 - 1, length)
-                q2 = ring_row(q0 - 2, length)
+                hreg[j] = _bq(bq, _F_HP, zf, i, j, reg[j])
+            hs1 = _bq(bq, _F_HP, zf, i, 11, sensors[r, ts, 4])
+            hs2 = _bq(bq, _F_HP, zf, i, 12, sensors[r, ts, 5])
+            for j in range(N_BODY):
+                for q in range(j, N_BODY):
+                    b_aa[i, j, q] = lam_b * b_aa[i, j, q] + hreg[j] * hreg[q]
+                b_ay[i, j, 0] = lam_b * b_ay[i, j, 0] + hreg[j] * hs1
+                b_ay[i, j, 1] = lam_b * b_ay[i, j, 1] + hreg[j] * hs2
+            # Mount accelerations: the fitted body model (denoised) or the measured ones, before
+            # the first body fit and while a force acts that the fit was solved on too few rows
+            # of (its force gains are unknown); double-integrated by L/s^2 (the gains and the
+            # choice change only the input, so neither causes a step in the displacement).
+            forced = u1 != 0.0 or u2 != 0.0
+            frows[i, 0] = lam_b * frows[i, 0] + (1.0 if forced else 0.0)
+            model = body_ok[i] and (not forced or frows[i, 1] >= cfg.force_rows)
+            if model:
+                acc1 = 0.0
+                acc2 = 0.0
+                for j in range(N_BODY):
+                    acc1 += gain[i, j, 0] * hreg[j]
+                    acc2 += gain[i, j, 1] * hreg[j]
+            else:
+                acc1 = hs1
+                acc2 = hs2
+            zb1 = _bq(bq, _F_LP, zf, i, 13, acc1)
+            zb2 = _bq(bq, _F_LP, zf, i, 14, acc2)
+            # Zero-order-hold force: exact minus bilinear double integral = (dt/2) L/s.
+            iu1 = 0.5 * dt * _bq(bq, _F_INT, zf, i, 15, hreg[4])
+            iu2 = 0.5 * dt * _bq(bq, _F_INT, zf, i, 16, hreg[5])
+            if model:
+                zb1 += gain[i, 4, 0] * iu1 + gain[i, 5, 0] * iu2
+                zb2 += gain[i, 4, 1] * iu1 + gain[i, 5, 1] * iu2
+            # Corner channels (L^2) [z_w, wheel acc, deflection, rate, force].
+            for c in range(2):
+                hh = _bq(bq, _F_HP, zf, i, 17 + c, sensors[r, ts, 7 + c])
+                x[c, 1] = _bq(bq, _F_HP, zf, i, 19 + c, hh)
+                x[c, 2] = _bq(bq, _F_HP, zf, i, 21 + c, hreg[c])
+                x[c, 3] = _bq(bq, _F_HP, zf, i, 23 + c, hreg[2 + c])
+                x[c, 4] = _bq(bq, _F_HP, zf, i, 25 + c, hreg[4 + c])
+            x[0, 0] = zb1 - x[0, 2]
+            x[1, 0] = zb2 - x[1, 2]
+            p = pos[i]
+            for c in range(2):
+                est = 0.0
                 for j in range(N_CORNER):
-                    fv[j] = (wm * ring[i, qm, 0, j] + w0 * ring[i, q0, 0, j]
-                             + w1 * ring[i, q1, 0, j] + w2 * ring[i, q2, 0, j])
-                y = fv[0] - ring[i, p, 1, 0]
-                for j in range(N_CORNER - 1):
-                    arow[j] = ring[i, p, 1, j + 1]
-                    arow[N_CORNER - 1 + j] = -fv[j + 1]
-                t = 0
-                for j in range(N_FREE):
-                    aj = arow[j]
-                    for m in range(j, N_FREE):
-                        cand[i, c, t] = lam_x * cand[i, c, t] + aj * arow[m]
-                        t += 1
-                    cand[i, c, _N_TRI + j] = lam_x * cand[i, c, _N_TRI + j] + aj * y
-                cand[i, c, _N_PACK - 1] = lam_x * cand[i, c, _N_PACK - 1] + y * y
-            dstate[i, _D_CAND_ROWS] += 1.0
-        # Delay-relation row at time t - lead (rear) vs t - lead - tau (front); unknowns
-        # [rear a_w, dl, rate, u, front a_w, dl, rate, u]. The front corner is read
-        # through the fractional-delay taps, tap o at ring row ``front - o``.
-        if k > cfg.delay_start:
-            rear = (p - lead) % length
-            front = (p - k0[i] + half - 1) % length
-            for j in range(N_CORNER):
-                fv[j] = 0.0
-            q = front
-            for o in range(2 * half):
-                t = taps[i, o]
+                    est += coef[i, c, j] * x[c, j]
+                    ring[i, p, c, j] = sos_step_at(fit_sos, zb_at, (2 * i + c) * N_CORNER + j,
+                                                   x[c, j])
+                iring[i, p, c] = sos_step_at(ins_sos, zi_at, 2 * i + c, x[c, 0])
+                out[r, c] = est
+            ering[i, p] = out[r, 0]
+            pos[i] = (p + 1) % length
+            if count[i] < length:
+                count[i] += 1
+            steps[i] += 1
+            k = steps[i]
+            # Candidate fits: the delay relation by least squares, rear now against the front
+            # `centre + (c - 1) spacing` samples ago (4-point Lagrange reads, which at the
+            # coarse candidates' integer lags are the samples themselves).
+            if k > cfg.delay_start:
+                for c in range(N_CAND):
+                    back = dstate[i, _D_CENTRE] + (c - 1) * dstate[i, _D_SPACING]
+                    b0 = int(math.floor(back))
+                    wm, w0, w1, w2 = lagrange4(back - b0)
+                    qm = ring_row(p - b0 + 1, length)
+                    q0 = ring_row(p - b0, length)
+                    q1 = ring_row(q0 - 1, length)
+                    q2 = ring_row(q0 - 2, length)
+                    for j in range(N_CORNER):
+                        fv[j] = (wm * ring[i, qm, 0, j] + w0 * ring[i, q0, 0, j]
+                                 + w1 * ring[i, q1, 0, j] + w2 * ring[i, q2, 0, j])
+                    y = fv[0] - ring[i, p, 1, 0]
+                    for j in range(N_CORNER - 1):
+                        arow[j] = ring[i, p, 1, j + 1]
+                        arow[N_CORNER - 1 + j] = -fv[j + 1]
+                    t = 0
+                    for j in range(N_FREE):
+                        aj = arow[j]
+                        for m in range(j, N_FREE):
+                            cand[i, c, t] = lam_x * cand[i, c, t] + aj * arow[m]
+                            t += 1
+                        cand[i, c, _N_TRI + j] = lam_x * cand[i, c, _N_TRI + j] + aj * y
+                    cand[i, c, _N_PACK - 1] = lam_x * cand[i, c, _N_PACK - 1] + y * y
+                dstate[i, _D_CAND_ROWS] += 1.0
+            # Delay-relation row at time t - lead (rear) vs t - lead - tau (front); unknowns
+            # [rear a_w, dl, rate, u, front a_w, dl, rate, u]. The front corner is read
+            # through the fractional-delay taps, tap o at ring row ``front - o``.
+            if k > cfg.delay_start:
+                rear = (p - lead) % length
+                front = (p - k0[i] + half - 1) % length
                 for j in range(N_CORNER):
-                    fv[j] += t * ring[i, q, 0, j]
-                q = ring_row(q - 1, length)
-            y = fv[0] - ring[i, rear, 1, 0]
-            for j in range(1, N_CORNER):
-                v = ring[i, rear, 1, j]
-                arow[j - 1] = v
-                zrow[j - 1] = v
-                arow[N_CORNER - 1 + j - 1] = -fv[j]
-                zrow[N_CORNER - 1 + j - 1] = -fv[j]
-            # Instrument of the wheel-acceleration columns: 5-point second difference of
-            # the instrument-band wheel displacement around the same instants.
-            w_rear = 0.0
-            w_front = 0.0
-            for st in range(5):
-                w_rear += _STENCIL[st] * iring[i, ring_row(rear + 2 - st, length), 1]
-                v = 0.0
-                q = ring_row(front + 2 - st, length)
+                    fv[j] = 0.0
+                q = front
                 for o in range(2 * half):
-                    v += taps[i, o] * iring[i, q, 0]
+                    t = taps[i, o]
+                    for j in range(N_CORNER):
+                        fv[j] += t * ring[i, q, 0, j]
                     q = ring_row(q - 1, length)
-                w_front += _STENCIL[st] * v
-            zrow[0] = w_rear / (12.0 * dt * dt)
-            zrow[N_CORNER - 1] = -w_front / (12.0 * dt * dt)
-            for j in range(N_FREE):
-                d_ay[i, j] = lam_d * d_ay[i, j] + arow[j] * y
-                d_zy[i, j] = lam_d * d_zy[i, j] + zrow[j] * y
-                for q in range(N_FREE):
-                    d_za[i, j, q] = lam_d * d_za[i, j, q] + zrow[j] * arow[q]
-                for q in range(j, N_FREE):
-                    d_aa[i, j, q] = lam_d * d_aa[i, j, q] + arow[j] * arow[q]
-            d_yy[i] = lam_d * d_yy[i] + y * y
-            dstate[i, _D_ROWS] += 1.0
-        if k >= cfg.body_start and (k - int(cfg.body_start)) % refit == 0:
-            if _refit_body(i, cfg.ridge, b_aa, b_ay, gain, body_ok):
-                frows[i, 1] = frows[i, 0]
-        if (k >= cfg.track_start and (k - int(cfg.track_start)) % refit == 0
-                and dstate[i, _D_CAND_ROWS] >= cfg.track_start - cfg.delay_start):
-            _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy,
-                         length - 2.0 * lead - 8.0)
-        if (k >= cfg.warmup and (k - int(cfg.warmup)) % refit == 0
-                and (dstate[i, _D_ROWS] >= cfg.min_rows
-                     or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows))):
-            _refit_delay(i, cfg.ridge, cfg.iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
-                         ready)
-        preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
-        blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
-        for c in range(out.shape[1]):  # never hand out a non-finite value
-            if not math.isfinite(out[r, c]):
-                out[r, c] = 0.0
-        road_est[i, 0] = out[r, 0]
-        road_est[i, 1] = out[r, 1]
+                y = fv[0] - ring[i, rear, 1, 0]
+                for j in range(1, N_CORNER):
+                    v = ring[i, rear, 1, j]
+                    arow[j - 1] = v
+                    zrow[j - 1] = v
+                    arow[N_CORNER - 1 + j - 1] = -fv[j]
+                    zrow[N_CORNER - 1 + j - 1] = -fv[j]
+                # Instrument of the wheel-acceleration columns: 5-point second difference of
+                # the instrument-band wheel displacement around the same instants.
+                w_rear = 0.0
+                w_front = 0.0
+                for st in range(5):
+                    w_rear += _STENCIL[st] * iring[i, ring_row(rear + 2 - st, length), 1]
+                    v = 0.0
+                    q = ring_row(front + 2 - st, length)
+                    for o in range(2 * half):
+                        v += taps[i, o] * iring[i, q, 0]
+                        q = ring_row(q - 1, length)
+                    w_front += _STENCIL[st] * v
+                zrow[0] = w_rear / (12.0 * dt * dt)
+                zrow[N_CORNER - 1] = -w_front / (12.0 * dt * dt)
+                for j in range(N_FREE):
+                    d_ay[i, j] = lam_d * d_ay[i, j] + arow[j] * y
+                    d_zy[i, j] = lam_d * d_zy[i, j] + zrow[j] * y
+                    for q in range(N_FREE):
+                        d_za[i, j, q] = lam_d * d_za[i, j, q] + zrow[j] * arow[q]
+                    for q in range(j, N_FREE):
+                        d_aa[i, j, q] = lam_d * d_aa[i, j, q] + arow[j] * arow[q]
+                d_yy[i] = lam_d * d_yy[i] + y * y
+                dstate[i, _D_ROWS] += 1.0
+            if k >= cfg.body_start and (k - int(cfg.body_start)) % refit == 0:
+                if _refit_body(i, cfg.ridge, b_aa, b_ay, gain, body_ok):
+                    frows[i, 1] = frows[i, 0]
+            if (k >= cfg.track_start and (k - int(cfg.track_start)) % refit == 0
+                    and dstate[i, _D_CAND_ROWS] >= cfg.track_start - cfg.delay_start):
+                _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy,
+                             length - 2.0 * lead - 8.0)
+            if (k >= cfg.warmup and (k - int(cfg.warmup)) % refit == 0
+                    and (dstate[i, _D_ROWS] >= cfg.min_rows
+                         or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows))):
+                _refit_delay(i, cfg.ridge, cfg.iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
+                             ready)
+            preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
+            blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
+            for c in range(out.shape[1]):  # never hand out a non-finite value
+                if not math.isfinite(out[r, c]):
+                    out[r, c] = 0.0
+            road_est[i, 0] = out[r, 0]
+            road_est[i, 1] = out[r, 1]
     return 0

@@ -48,7 +48,10 @@ def _update_kernel(idx, sensors, force, speed, min_speed, started, wheelbase, dt
     whose solve is due after this sample are written to ``due``. Returns (0, number due),
     or (the :func:`estimators._checks.check_batch` code, 0) and changes nothing.
     """
-    code = check_batch(idx, sensors, force, speed, min_speed, steps.shape[0], started)
+    k = idx.shape[0]
+    code = check_batch(idx, sensors.reshape((k, 1, sensors.shape[1])),
+                       force.reshape((k, 1, force.shape[1])), speed.reshape((k, 1)), min_speed,
+                       steps.shape[0], started)
     if code != 0:
         return code, 0
     length = ring.shape[1]

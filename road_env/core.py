@@ -44,6 +44,7 @@ from road_env.kernels import (
     step_batch,
     step_kernel,
     warm_kernel,
+    warm_record_kernel,
 )
 from road_env.layout import (
     CAR_CONSTANTS,
@@ -349,28 +350,35 @@ class HalfCarCore:
         active[idx] = True
         zero = np.zeros((self.n, 2))
         failed = np.zeros(self.n, dtype=np.bool_)
-        if self.estimator is not None:
-            # The estimator reads the noisy sensors of every step: Python between steps.
-            for _ in range(self.n_warm):
-                self.step(zero, active)
-                failed |= active & (self.status != STATUS_OK)
-        else:
-            # Nothing reads the warm-up's observations: the compiled kernel runs it in
-            # pieces, and each piece's measurement noise is drawn and skipped, so that the
-            # noise stream after the warm-up is the one the stepped warm-up leaves.
-            left = self.n_warm
-            while left > 0:
-                self._ensure_road(active)
-                n = min(left, self._steps_left(active))
-                if self._noise_width:
-                    n = min(n, NOISE_BLOCK - int(self._noise_pos[idx].max()))
+        # The compiled kernel runs the warm-up in pieces. Without an estimator nothing reads
+        # its observations: each piece's measurement noise is drawn and skipped, so that the
+        # noise stream after the warm-up is the one the stepped warm-up leaves. With one,
+        # the kernel adds each step's noise and records what the estimator reads, which is
+        # then fed to it piece by piece (the warm-up is passive: nothing the estimator
+        # returns acts on the car).
+        members = np.flatnonzero(active)
+        left = self.n_warm
+        while left > 0:
+            self._ensure_road(active)
+            n = min(left, self._steps_left(active))
+            if self._noise_width:
+                n = min(n, NOISE_BLOCK - int(self._noise_pos[idx].max()))
+            if self.estimator is None:
                 self._run_chunks(warm_kernel, (n,), (zero,), active, (failed,))
                 if self._noise_width:
                     self._noise_pos[idx] += n
-                    self._threaded_rows(self._refill_noise_rows,
-                                        idx[self._noise_pos[idx] >= NOISE_BLOCK])
-                left -= n
-            self._road_steps = 0  # the kernel advanced the members without counting
+            else:
+                n = min(n, NOISE_BLOCK)
+                record = (np.empty((self.n, n, self.sensors.shape[1])), np.empty((self.n, n, 2)),
+                          np.empty((self.n, n)))
+                self._run_chunks(warm_record_kernel, (n, self._measured), (zero,), active,
+                                 (failed, *record))
+                self._feed_estimator(members, *record)
+            if self._noise_width:
+                self._threaded_rows(self._refill_noise_rows,
+                                    idx[self._noise_pos[idx] >= NOISE_BLOCK])
+            left -= n
+        self._road_steps = 0  # the kernel advanced the members without counting
         for a, saved in zip(outputs, keep, strict=True):
             a[...] = saved
         self.steps[idx] = 0
@@ -380,6 +388,20 @@ class HalfCarCore:
                 f"the passive warm-up drive failed for batch members {bad} "
                 f"(warmup_seconds={self.config.warmup_seconds})"
             )
+
+    def _feed_estimator(self, members: np.ndarray, sensors: np.ndarray, force: np.ndarray,
+                        speed: np.ndarray) -> None:
+        """Give the estimator the recorded samples of ``members``: ``sensors`` (N, T, 9),
+        ``force`` (N, T, 2) and ``speed`` (N, T) of the whole batch, through its
+        ``update_sequence`` if it has one, else by T calls of ``update``."""
+        if members.size != self.n:
+            sensors, force, speed = sensors[members], force[members], speed[members]
+        feed = getattr(self.estimator, "update_sequence", None)
+        if callable(feed):
+            feed(members, sensors, force, speed)
+            return
+        for t in range(sensors.shape[1]):
+            self.estimator.update(members, sensors[:, t], force[:, t], speed[:, t])
 
     # ------------------------------------------------------------------ step
     def step(self, action: np.ndarray, active: np.ndarray) -> np.ndarray:

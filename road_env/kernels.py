@@ -67,7 +67,7 @@ from road_env.observation import add_measurement_noise, observe_rows
 from road_env.reward import ACCUMULATED_TERMS, REWARD_TERMS, STATUS_BUMP_STOP, accumulate_lanes
 
 __all__ = ["BATCH_FIELDS", "StepBatch", "StepSettings", "STATUS_MESSAGES", "step_batch",
-           "step_kernel", "warm_kernel"]
+           "step_kernel", "warm_kernel", "warm_record_kernel"]
 
 STATUS_MESSAGES = {
     STATUS_NEWTON_FAILED: "Newton-Raphson did not converge within the iteration cap",
@@ -358,4 +358,30 @@ def warm_kernel(n_warm, zero, active, batch, failed):
         for i in range(active.shape[0]):
             if active[i] and status[i] != 0:
                 failed[i] = True
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def warm_record_kernel(n_warm, measure, zero, active, batch, failed, sensors_out, force_out,
+                       speed_out):
+    """:func:`warm_kernel` with each step's measurement noise (``measure``, as in
+    :func:`step_kernel`) and what an estimator reads after each step t: member i's measured
+    sensors in ``sensors_out[i, t]`` (N_SENSORS,), its actuator forces in ``force_out[i, t]``
+    (2,) and its measured speed in ``speed_out[i, t]``, for every active member. The caller
+    bounds ``n_warm`` so that no member uses its block of noise up before the last step."""
+    status = batch.status
+    sensors = batch.sensors
+    state = batch.state
+    speed = batch.speed
+    for t in range(n_warm):
+        step_kernel(measure, zero, active, batch)
+        for i in range(active.shape[0]):
+            if active[i]:
+                if status[i] != 0:
+                    failed[i] = True
+                for c in range(sensors.shape[1]):
+                    sensors_out[i, t, c] = sensors[i, c]
+                force_out[i, t, 0] = state[i, STATE_U]
+                force_out[i, t, 1] = state[i, STATE_U + 1]
+                speed_out[i, t] = speed[i]
     return 0

@@ -329,3 +329,57 @@ def test_bad_force_data_is_a_value_error(force_data):
 def test_bad_rear_hp_is_a_value_error(rear_hp):
     with pytest.raises(ValueError, match="rear_hp"):
         make_est(rear_hp=rear_hp)
+
+
+@pytest.mark.parametrize("n_envs", [3, 300])  # serial, and on threads (300 > the threshold)
+def test_a_sequence_update_is_the_updates_one_sample_at_a_time(passive, n_envs):
+    """update_sequence of T samples per member leaves each member where T updates leave it:
+    the next updates return the same estimates, to the bit."""
+    sens, force, _ = passive
+    scale = np.linspace(0.5, 1.5, n_envs)[:, None]
+    idx = np.arange(n_envs)[::-1].copy()  # any order of the members
+    speed = np.linspace(12.0, 30.0, n_envs)[idx]
+    stepped, fed = make_est(n_envs=n_envs), make_est(n_envs=n_envs)
+    n, tail = 900, 200
+    for k in range(n):
+        stepped.update(idx, scale[idx] * sens[k], np.repeat(force[k:k + 1], n_envs, axis=0),
+                       speed)
+    seq = scale[idx][:, None, :] * sens[None, :n]
+    fed.update_sequence(idx, seq, np.repeat(force[None, :n], n_envs, axis=0),
+                        np.repeat(speed[:, None], n, axis=1))
+    np.testing.assert_array_equal(fed.road_estimate, stepped.road_estimate)
+    np.testing.assert_array_equal(fed.delay, stepped.delay)
+    for k in range(n, n + tail):
+        s, f = scale[idx] * sens[k], np.repeat(force[k:k + 1], n_envs, axis=0)
+        np.testing.assert_array_equal(fed.update(idx, s, f, speed),
+                                      stepped.update(idx, s, f, speed), err_msg=f"step {k}")
+
+
+def test_a_bad_sequence_update_is_a_value_error_that_changes_nothing(passive):
+    sens, force, _ = passive
+    est = make_est(n_envs=2)
+    idx = np.arange(2)
+    seq = np.repeat(sens[None, :50], 2, axis=0)
+    f = np.repeat(force[None, :50], 2, axis=0)
+    v = np.full((2, 50), 25.0)
+    with pytest.raises(ValueError, match=r"sensors must have shape \(2, T, 9\)"):
+        est.update_sequence(idx, seq[..., :8], f, v)
+    with pytest.raises(ValueError, match=r"force must have shape \(2, 50, 2\)"):
+        est.update_sequence(idx, seq, f[:, :49], v)
+    with pytest.raises(ValueError, match=r"speed must have shape \(2, 50\)"):
+        est.update_sequence(idx, seq, f, v[0])
+    bad = seq.copy()
+    bad[1, 49, 3] = np.inf  # the last sample of the last member
+    with pytest.raises(ValueError, match="sensors contain NaN"):
+        est.update_sequence(idx, bad, f, v)
+    slow = v.copy()
+    slow[0, 10] = 0.0
+    with pytest.raises(ValueError, match="speed must be finite"):
+        est.update_sequence(idx, seq, f, slow)
+    fresh = make_est(n_envs=2)  # the rejected calls changed nothing
+    est.update_sequence(idx, seq, f, v)
+    fresh.update_sequence(idx, seq, f, v)
+    np.testing.assert_array_equal(est.road_estimate, fresh.road_estimate)
+    np.testing.assert_array_equal(est.delay, fresh.delay)
+    est.update_sequence(idx, seq[:, :0], f[:, :0], v[:, :0])  # no samples: nothing to do
+    np.testing.assert_array_equal(est.road_estimate, fresh.road_estimate)

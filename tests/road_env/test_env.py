@@ -13,8 +13,9 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 import road_env  # noqa: F401  (registers the ids)
 from road_env.config import DEFAULT_ESTIMATOR, REGISTERED_MEASUREMENT
 from road_env.half_car_env import HalfCarEnv
-from road_env.observation import N_BLIND, ROAD_SCALE
+from road_env.observation import N_BLIND, NOMINAL_NOISE, ROAD_SCALE
 from road_env.road import iso8608_profile, rear_wheel_profile
+from road_env.simulation import SENSOR_CHANNELS
 from road_env.vector_env import HalfCarVectorEnv
 
 ENV_ID = "road_env/HalfCar-v0"
@@ -836,3 +837,65 @@ def test_the_warm_up_drive_is_the_zero_action_steps_it_replaces(observation):
     np.testing.assert_array_equal(obs_w, obs_s)
     np.testing.assert_array_equal(warmed.step(np.full(2, 0.3))[0],
                                   stepped.step(np.full(2, 0.3))[0])
+
+
+class _RecordingEstimator:
+    """A road estimator that keeps every sample it is fed and estimates nothing; with
+    ``sequence``, it also takes the warm-up's samples through ``update_sequence``."""
+
+    def __init__(self, *, n_envs, sim_dt, control_dt, params, preview_steps, sequence):
+        self.ready = np.zeros(n_envs, dtype=bool)
+        self.preview_steps = preview_steps
+        self.samples: list[tuple[np.ndarray, ...]] = []
+        if sequence:
+            self.update_sequence = self._update_sequence
+
+    def reset(self, indices):
+        pass
+
+    def update(self, indices, sensors, force, speed):
+        self.samples.append(tuple(np.array(a, dtype=float) for a in (sensors, force, speed)))
+        return np.zeros((len(indices), self.preview_steps + 3))
+
+    def _update_sequence(self, indices, sensors, force, speed):
+        for t in range(sensors.shape[1]):
+            self.update(indices, sensors[:, t], force[:, t], speed[:, t])
+
+
+def _warm_up_samples(sequence: bool, warmup_seconds: float, steps: int = 0,
+                     **kw) -> list[tuple[np.ndarray, ...]]:
+    """The samples a recording estimator is fed by a reset (seed 4) and ``steps``
+    zero-action steps."""
+    made = []
+
+    def factory(**kwargs):
+        made.append(_RecordingEstimator(sequence=sequence, **kwargs))
+        return made[-1]
+
+    env = HalfCarEnv(observation="estimated", estimator=factory, warmup_seconds=warmup_seconds,
+                     speed_bias_range=0.02, episode_seconds=20.0, **kw)
+    env.reset(seed=4)
+    for _ in range(steps):
+        env.step(np.zeros(2))
+    return made[0].samples
+
+
+@pytest.mark.parametrize("sequence", [True, False])
+def test_the_estimator_reads_the_warm_up_drive_as_it_would_stepping(sequence):
+    """With an estimator, the compiled warm-up feeds it, through ``update_sequence`` or one
+    ``update`` per step, the samples that 1000 zero-action steps of a drive without warm-up
+    give it (equal to the bit without measurement noise), with each step's measurement
+    noise added."""
+    fed = _warm_up_samples(sequence, 10.0)
+    read = _warm_up_samples(sequence, 0.0, steps=1000)[1:]  # [0]: the drive's start
+    assert len(fed) == 1001 and len(read) == 1000  # the warm-up's, then the episode's first
+    for t, (a, b) in enumerate(zip(fed[:1000], read, strict=True)):
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y, err_msg=f"warm-up step {t}")
+    assert fed[0][0][0, 0] != fed[1][0][0, 0]  # the samples do move
+    noisy = _warm_up_samples(sequence, 10.0, sensor_noise=1.0, speed_noise=0.005)
+    for c, rms in enumerate(NOMINAL_NOISE):
+        err = [n[0][0, c] - f[0][0, c] for n, f in zip(noisy[:1000], fed[:1000], strict=True)]
+        assert np.std(err) == pytest.approx(rms, rel=0.1), SENSOR_CHANNELS[c]
+    speed_err = [n[2][0] / f[2][0] - 1.0 for n, f in zip(noisy[:1000], fed[:1000], strict=True)]
+    assert np.std(speed_err) == pytest.approx(0.005, rel=0.1)
