@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from agents.evaluate import Protocol
 
 __all__ = ["format_table", "write_results", "seeds_section", "learned_families",
-           "recovery_lines"]
+           "own_return_lines", "recovery_lines"]
 
 _LEARNED = ("sac", "td3", "ppo")
 _MODES = ("blind", "estimated", "ica", "oracle_rear", "oracle")
@@ -131,31 +131,53 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
         lines += [f"| {r['x']} | {r['y']} | {r['probability']:.2f} [{r['lo']:.2f}, "
                   f"{r['hi']:.2f}] |" for r in poi]
     lines += recovery_lines(learned, scores, poi, protocol.seed)
-    classes = list(protocol.classes)
-    lines += ["", "The environment's own return per 10 s episode, mean over each class's "
-              "cells (and over a family's runs); a learned family is marked where it does "
-              "not beat the tuned added damper:", "",
-              "| controller | runs | " + " | ".join(f"class {c}" for c in classes) + " |",
-              "|---|---|" + "---|" * len(classes)]
-    by_family: dict[str, list[np.ndarray]] = {}
-    for label, res in results.items():
-        by_family.setdefault(families[label], []).append(task_means(res, "return", n_tasks))
-    per_class = {f: {c: float(np.mean([r[[i for i, cell in enumerate(cells)
-                                          if cell[0] == c]].mean() for r in runs]))
-                     for c in classes} for f, runs in by_family.items()}
-    damper = per_class.get("added-damping")
-    for f, vals in per_class.items():
-        marks = {c: "" for c in classes}
-        if damper is not None and _learned(f) is not None:
-            marks = {c: "" if vals[c] > damper[c] else " (below added-damping)"
-                     for c in classes}
-        lines.append(f"| {f} | {len(by_family[f])} | "
-                     + " | ".join(f"{vals[c]:.0f}{marks[c]}" for c in classes) + " |")
+    lines += own_return_lines(results, families, cells, list(protocol.classes), n_tasks)
     if plots:
         plot_profiles({f: x for f, x in scores.items() if f != "passive"},
                       out / "profiles.png", protocol.seed)
         lines += ["", "![performance profiles](profiles.png)"]
     return "\n".join(lines) + "\n"
+
+
+def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str],
+                     cells: list[tuple], classes: list[str], n_tasks: int) -> list[str]:
+    """The table of the environment's own return per road class: per run, the mean return
+    over the class's cells; per family, the interquartile mean of its runs (rliable's
+    ``aggregate_iqm``: the middle half, for five runs the middle three) and their mean. A
+    learned family is marked where its IQM does not beat the tuned added damper's return."""
+    from rliable import metrics
+
+    from agents.aggregate import task_means
+
+    by_family: dict[str, list[np.ndarray]] = {}
+    for label, res in results.items():
+        by_family.setdefault(families[label], []).append(task_means(res, "return", n_tasks))
+    per_class: dict[str, dict[str, tuple[float, float]]] = {}
+    for f, runs in by_family.items():
+        per_class[f] = {}
+        for c in classes:
+            cols = [i for i, cell in enumerate(cells) if cell[0] == c]
+            values = np.array([r[cols].mean() for r in runs])
+            per_class[f][c] = (float(metrics.aggregate_iqm(values[:, None])),
+                               float(values.mean()))
+    damper = per_class.get("added-damping")
+    lines = ["", "The environment's own return per 10 s episode: per run the mean over each "
+             "class's cells, per family the interquartile mean (IQM) of its runs and, in "
+             "brackets, their mean (a classical controller is one run); a learned family is "
+             "marked where its IQM does not beat the tuned added damper:", "",
+             "| controller | runs | " + " | ".join(f"class {c}" for c in classes) + " |",
+             "|---|---|" + "---|" * len(classes)]
+    for f, vals in per_class.items():
+        cols = []
+        for c in classes:
+            iqm, mean = vals[c]
+            text = f"{iqm:.0f}" if len(by_family[f]) == 1 else f"{iqm:.0f} ({mean:.0f})"
+            if (damper is not None and _learned(f) is not None
+                    and not iqm > damper[c][0]):
+                text += " (below added-damping)"
+            cols.append(text)
+        lines.append(f"| {f} | {len(by_family[f])} | " + " | ".join(cols) + " |")
+    return lines
 
 
 def _fmt(mean: float, ci: float, pct: bool = False, digits: int = 3) -> str:
