@@ -238,8 +238,7 @@ class HalfCarCore:
                 self._pc[i] = self._constant_row(q)
         idx = np.asarray(indices, dtype=np.int64)
         self._threaded_rows(self._fill_new, idx)
-        for i in idx.tolist():
-            self._start_one(i)
+        self._start_rows(idx)
         self._road_steps = 0
         if self.estimator is not None:
             self.estimator.reset(idx)
@@ -247,25 +246,30 @@ class HalfCarCore:
             self._warm_up(idx)
         self._observe(idx)
 
-    def _start_one(self, i: int) -> None:
-        """The static equilibrium and the episode counters of a new drive of member i, on
-        its first road window."""
+    def _start_rows(self, idx: np.ndarray) -> None:
+        """The static equilibrium and the episode counters of a new drive of members idx,
+        on their first road window; the cars of one vehicle are solved as one batch."""
         c = self.config
-        p = self.car_params[i]
-        h0 = self.road[i, 0]
-        x0 = static_equilibrium(h0, p)
-        self.state[i] = 0.0
-        self.state[i, STATE_X:STATE_X + N_DOF] = x0
-        self.state[i, STATE_A:STATE_A + N_DOF] = consistent_acceleration(
-            x0, np.zeros(N_DOF), h0, np.zeros(2), p)
-        self.state[i, STATE_C:STATE_C + 2] = self._coef0
-        self.state[i, STATE_CMD:STATE_CMD + 2] = self._coef0
-        self.zi[i] = 0.0
-        self.k[i] = 0
-        self.steps[i] = 0
-        # Rear preview steps an estimator can know: the front wheel passed that road.
-        self.n_valid[i] = min(c.preview_steps,
-                              math.floor(p.wheelbase / self.speed[i] / c.control_dt + 1e-9))
+        groups: dict[int, list[int]] = {}
+        for i in idx.tolist():
+            groups.setdefault(id(self.car_params[i]), []).append(i)
+        for rows in groups.values():
+            members = np.array(rows, dtype=np.int64)
+            p = self.car_params[rows[0]]
+            h0 = self.road[members, 0]
+            x0 = static_equilibrium(h0, p)
+            self.state[members] = 0.0
+            self.state[members, STATE_X:STATE_X + N_DOF] = x0
+            self.state[members, STATE_A:STATE_A + N_DOF] = consistent_acceleration(
+                x0, np.zeros(N_DOF), h0, np.zeros(2), p)
+            # Rear preview steps an estimator can know: the front wheel passed that road.
+            self.n_valid[members] = np.minimum(c.preview_steps, np.floor(
+                p.wheelbase / self.speed[members] / c.control_dt + 1e-9))
+        self.state[idx, STATE_C:STATE_C + 2] = self._coef0
+        self.state[idx, STATE_CMD:STATE_CMD + 2] = self._coef0
+        self.zi[idx] = 0.0
+        self.k[idx] = 0
+        self.steps[idx] = 0
 
     def _constant_row(self, params: VehicleParams) -> np.ndarray:
         """A member's row of per-car constants (:data:`road_env.layout.CAR_CONSTANTS`)."""

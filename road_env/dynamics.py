@@ -205,21 +205,31 @@ def damping_matrix(params: VehicleParams) -> np.ndarray:
 
 
 def input_force(h: np.ndarray, u: np.ndarray, params: VehicleParams) -> np.ndarray:
-    """Right-hand side F(h, u) of Eq. 9 with the actuator forces, shape (5,).
+    """Right-hand side F(h, u) of Eq. 9 with the actuator forces, shape (5,), or (k, 5) for
+    k rows of h and u.
 
     Parameters
     ----------
-    h : array_like, shape (2,)
+    h : array_like, shape (2,) or (k, 2)
         Road elevation under the front and rear wheel (m).
-    u : array_like, shape (2,)
+    u : array_like, shape (2,) or (k, 2)
         Actuator force at the front and rear suspension (N), positive pushes the body up.
     """
     p = params
-    h1, h2 = float(h[0]), float(h[1])
-    u1, u2 = float(u[0]), float(u[1])
-    return np.array(
-        [0.0, u1 + u2, -p.l_1 * u1 + p.l_2 * u2, p.k_w1 * h1 - u1, p.k_w2 * h2 - u2]
-    )
+    hs, single = _rows(h, 2)
+    us = np.broadcast_to(_rows(u, 2)[0], hs.shape)
+    out = np.zeros((hs.shape[0], 5))
+    out[:, 1] = us[:, 0] + us[:, 1]
+    out[:, 2] = -p.l_1 * us[:, 0] + p.l_2 * us[:, 1]
+    out[:, 3] = p.k_w1 * hs[:, 0] - us[:, 0]
+    out[:, 4] = p.k_w2 * hs[:, 1] - us[:, 1]
+    return out[0] if single else out
+
+
+def _rows(a: np.ndarray, width: int) -> tuple[np.ndarray, bool]:
+    """``a`` as float64 rows (k, width), and whether it was one row (width,)."""
+    arr = np.asarray(a, dtype=np.float64)
+    return arr.reshape(-1, width), arr.ndim == 1
 
 
 # Scalars the compiled steps read, hoisted out of the parameter array so that the batch
@@ -320,12 +330,33 @@ def nonlinear_jacobian(x: np.ndarray, h: np.ndarray, params: VehicleParams) -> n
     return s1 * np.outer(e1, e1) + s2 * np.outer(e2, e2) + np.diag([0.0, 0.0, 0.0, y1, y2])
 
 
+@njit(cache=True)
+def _nonlinear_rows(x, h, p, out):
+    """The spring and tyre forces beyond linear ``(g1, g2, w1, w2)`` of :func:`nonlinear_terms`
+    for each row of states x (k, 5) on roads h (k, 2), into out (k, 4)."""
+    for r in range(x.shape[0]):
+        d1, d2, t1, t2 = deflections(x[r], h[r, 0], h[r, 1], p)
+        g1, g2, w1, w2, _, _, _, _ = nonlinear_terms(d1, d2, t1, t2, p)
+        out[r, 0] = g1
+        out[r, 1] = g2
+        out[r, 2] = w1
+        out[r, 3] = w2
+
+
 def nonlinear_force(x: np.ndarray, h: np.ndarray, params: VehicleParams) -> np.ndarray:
-    """F_NL(X, h), shape (5,): the non-linear spring and tyre terms of Eq. 4-7."""
-    p = params.as_record()
-    d1, d2, t1, t2 = deflections(np.asarray(x, dtype=np.float64), float(h[0]), float(h[1]), p)
-    g1, g2, w1, w2, *_ = nonlinear_terms(d1, d2, t1, t2, p)
-    return np.array([0.0, g1 + g2, -params.l_1 * g1 + params.l_2 * g2, -g1 + w1, -g2 + w2])
+    """F_NL(X, h), shape (5,), or (k, 5) for k rows of x (k, 5) and h (k, 2): the non-linear
+    spring and tyre terms of Eq. 4-7."""
+    xs, single = _rows(x, 5)
+    hs = np.ascontiguousarray(np.broadcast_to(_rows(h, 2)[0], (xs.shape[0], 2)))
+    terms = np.empty((xs.shape[0], 4))
+    _nonlinear_rows(np.ascontiguousarray(xs), hs, params.as_record(), terms)
+    g1, g2, w1, w2 = terms.T
+    out = np.zeros((xs.shape[0], 5))
+    out[:, 1] = g1 + g2
+    out[:, 2] = -params.l_1 * g1 + params.l_2 * g2
+    out[:, 3] = -g1 + w1
+    out[:, 4] = -g2 + w2
+    return out[0] if single else out
 
 
 # --------------------------------------------------------------------------- Newmark
@@ -747,10 +778,22 @@ def _static_equilibrium_kernel(h1, h2, u1, u2, p, kmat, tol, max_iter, x):
     return status
 
 
+@njit(cache=True, error_model="numpy")
+def _static_equilibrium_rows(h, u, p, kmat, tol, max_iter, x):
+    """:func:`_static_equilibrium_kernel` of every row (h, u (k, 2), x (k, 5) the starts and
+    the solutions); returns the first row that failed, or -1."""
+    for r in range(h.shape[0]):
+        if _static_equilibrium_kernel(h[r, 0], h[r, 1], u[r, 0], u[r, 1], p, kmat, tol,
+                                      max_iter, x[r]) != STATUS_OK:
+            return r
+    return -1
+
+
 def static_equilibrium(
     h: np.ndarray, params: VehicleParams, u: np.ndarray | None = None
 ) -> np.ndarray:
-    """Static equilibrium X on road elevations h (m) under constant actuator force u (N).
+    """Static equilibrium X on road elevations h (m) under constant actuator force u (N):
+    shape (5,) for h (2,), or (k, 5) for k rows h (k, 2) (u (2,) or (k, 2)).
 
     Solves ``K X + F_NL(X, h) = F(h, u)`` by Newton-Raphson, starting from the rigid
     translation ``X = [h_1, h_1, 0, h_1, h_2]`` (exact when h_1 = h_2 and u = 0).
@@ -760,22 +803,22 @@ def static_equilibrium(
     NewtonConvergenceError
         If Newton does not converge (for example a force that tears the springs apart).
     """
-    h = np.asarray(h, dtype=np.float64)
-    u = np.zeros(2) if u is None else np.asarray(u, dtype=np.float64)
-    p = params.as_record()
+    hs, single = _rows(h, 2)
+    us = np.ascontiguousarray(np.broadcast_to(_rows(np.zeros(2) if u is None else u, 2)[0],
+                                              hs.shape))
+    hs = np.ascontiguousarray(hs)
     # Start from the rigid pose through both tyre contact points (body along the chord).
-    phi = (h[1] - h[0]) / params.wheelbase
-    z_b = h[0] + params.l_1 * phi
-    x = np.array([z_b - params.l_s * phi, z_b, phi, h[0], h[1]])
-    status = _static_equilibrium_kernel(
-        float(h[0]), float(h[1]), float(u[0]), float(u[1]), p, stiffness_matrix(params),
-        1e-12, 50, x,
-    )
-    if status != STATUS_OK:
+    phi = (hs[:, 1] - hs[:, 0]) / params.wheelbase
+    z_b = hs[:, 0] + params.l_1 * phi
+    x = np.column_stack([z_b - params.l_s * phi, z_b, phi, hs[:, 0], hs[:, 1]])
+    bad = _static_equilibrium_rows(hs, us, params.as_record(), stiffness_matrix(params),
+                                   1e-12, 50, x)
+    if bad >= 0:
         raise NewtonConvergenceError(
-            f"static equilibrium did not converge for h={h.tolist()}, u={u.tolist()}"
+            f"static equilibrium did not converge for h={hs[bad].tolist()}, "
+            f"u={us[bad].tolist()}"
         )
-    return x
+    return x[0] if single else x
 
 
 def linear_state_space(params: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

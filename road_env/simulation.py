@@ -109,14 +109,17 @@ def _simulate_kernel(xs, vs, accs, road, force, p, mdiag, cmat, kbar, nm, tol, m
 def consistent_acceleration(
     x: np.ndarray, v: np.ndarray, h: np.ndarray, u: np.ndarray, params: VehicleParams
 ) -> np.ndarray:
-    """A = M^-1 (F(h, u) - C V - K X - F_NL(X, h)): the acceleration Eq. 9 gives at (X, V)."""
-    rhs = (
-        input_force(h, u, params)
-        - damping_matrix(params) @ v
-        - stiffness_matrix(params) @ x
-        - nonlinear_force(x, h, params)
-    )
-    return rhs / np.diag(mass_matrix(params))
+    """A = M^-1 (F(h, u) - C V - K X - F_NL(X, h)): the acceleration Eq. 9 gives at (X, V);
+    shape (5,), or (k, 5) for k rows of x, v (k, 5) and h, u (k, 2)."""
+    xs = np.asarray(x, dtype=np.float64).reshape(-1, 5)
+    vs = np.broadcast_to(np.asarray(v, dtype=np.float64).reshape(-1, 5), xs.shape)
+    hs = np.broadcast_to(np.asarray(h, dtype=np.float64).reshape(-1, 2), (xs.shape[0], 2))
+    cmat, kmat = damping_matrix(params), stiffness_matrix(params)
+    cv = np.array([cmat @ row for row in vs]).reshape(-1, 5)
+    kx = np.array([kmat @ row for row in xs]).reshape(-1, 5)
+    rhs = input_force(hs, u, params) - cv - kx - nonlinear_force(xs, hs, params)
+    acc = rhs / np.diag(mass_matrix(params))
+    return acc[0] if np.ndim(x) == 1 else acc
 
 
 @dataclass(frozen=True)

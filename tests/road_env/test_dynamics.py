@@ -544,3 +544,26 @@ def test_the_layout_counts_match_what_they_count():
     assert layout.N_ACCUMULATED == len(REWARD_TERMS) - 1  # all but termination
     # The block's X, V, A rows line up with the state's columns (the step copies them).
     assert layout.B_X == layout.STATE_X == 0 and layout.B_A + layout.N_DOF == layout.STATE_U
+
+
+def test_the_batch_forms_are_the_single_state_forms_row_by_row():
+    """static_equilibrium, consistent_acceleration, nonlinear_force and input_force on k
+    rows give, to the bit, what they give on each row alone (the reset solves a batch)."""
+    from road_env.dynamics import input_force
+    from road_env.simulation import consistent_acceleration
+
+    p = VehicleParams()
+    rng = np.random.default_rng(3)
+    h = rng.normal(0.0, 0.05, (7, 2))
+    u = rng.normal(0.0, 300.0, (7, 2))
+    v = rng.normal(0.0, 0.1, (7, 5))
+    x = static_equilibrium(h, p, u=u)
+    acc = consistent_acceleration(x, v, h, u, p)
+    assert x.shape == acc.shape == (7, 5)
+    for r in range(7):
+        np.testing.assert_array_equal(x[r], static_equilibrium(h[r], p, u=u[r]))
+        np.testing.assert_array_equal(acc[r], consistent_acceleration(x[r], v[r], h[r], u[r], p))
+        np.testing.assert_array_equal(nonlinear_force(x, h, p)[r], nonlinear_force(x[r], h[r], p))
+        np.testing.assert_array_equal(input_force(h, u, p)[r], input_force(h[r], u[r], p))
+    with pytest.raises(NewtonConvergenceError, match=r"h=\[nan, 0.0\], u=\[0.0, 0.0\]"):
+        static_equilibrium(np.array([[0.0, 0.0], [np.nan, 0.0]]), p)  # names the bad row
