@@ -171,13 +171,19 @@ def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str
         cols = []
         for c in classes:
             iqm, mean = vals[c]
-            text = f"{iqm:.0f}" if len(by_family[f]) == 1 else f"{iqm:.0f} ({mean:.0f})"
+            text = _sig3(iqm) if len(by_family[f]) == 1 else f"{_sig3(iqm)} ({_sig3(mean)})"
             if (damper is not None and _learned(f) is not None
                     and not iqm > damper[c][0]):
                 text += " (below added-damping)"
             cols.append(text)
         lines.append(f"| {f} | {len(by_family[f])} | " + " | ".join(cols) + " |")
     return lines
+
+
+def _sig3(value: float) -> str:
+    """``value`` to three significant digits without an exponent (-5.11, -56.5, -933, -5384)."""
+    digits = 2 if abs(value) < 10 else 1 if abs(value) < 100 else 0
+    return f"{value:.{digits}f}"
 
 
 def _fmt(mean: float, ci: float, pct: bool = False, digits: int = 3) -> str:

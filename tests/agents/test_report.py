@@ -47,8 +47,8 @@ def test_the_own_return_table_judges_a_family_by_the_iqm_of_its_runs():
     rows = {r.split(" | ")[0].lstrip("| "): r for r in
             own_return_lines(results, families, cells, ["A", "C"], len(cells))
             if r.startswith("| ") and "controller" not in r}
-    assert rows["ppo-blind"] == "| ppo-blind | 5 | -3 (-22) | -30 (-30) |"
-    assert rows["ppo-oracle"].endswith("| -3 (-3) | -50 (-50) (below added-damping) |")
-    assert rows["ppo-estimated"] == ("| ppo-estimated | 5 | -4 (-3) (below added-damping) | "
-                                     "-30 (-30) |")
-    assert rows["added-damping"] == "| added-damping | 1 | -4 | -40 |"
+    assert rows["ppo-blind"] == "| ppo-blind | 5 | -3.00 (-22.0) | -30.0 (-30.0) |"
+    assert rows["ppo-oracle"].endswith("| -2.77 (-2.62) | -50.0 (-50.0) (below added-damping) |")
+    assert rows["ppo-estimated"] == ("| ppo-estimated | 5 | -4.00 (-3.40) (below added-damping) | "
+                                     "-30.0 (-30.0) |")
+    assert rows["added-damping"] == "| added-damping | 1 | -3.50 | -40.0 |"
