@@ -181,7 +181,8 @@ def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str
 
 
 def _sig3(value: float) -> str:
-    """``value`` to three significant digits without an exponent (-5.11, -56.5, -933, -5384)."""
+    """``value`` without an exponent, to two decimals below 10, one below 100 and none
+    above (-5.11, -56.5, -933, -5384): at least three significant digits from 1 on."""
     digits = 2 if abs(value) < 10 else 1 if abs(value) < 100 else 0
     return f"{value:.{digits}f}"
 

@@ -185,6 +185,16 @@ def _thread_parts(n: int) -> tuple[slice, ...]:
     return tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True))
 
 
+def _shown(speed: np.ndarray) -> np.ndarray:
+    """The speeds an error message shows: all of one update's (k, 1); of a sequence (k, T),
+    which a warm-up makes k x 128 long, the non-finite and non-positive ones, else the
+    smallest."""
+    if speed.shape[1] == 1:
+        return speed[:, 0]
+    bad = speed[~(np.isfinite(speed) & (speed > 0.0))]
+    return bad if bad.size else speed.min(keepdims=True).ravel()
+
+
 class OnlineRoadEstimator:
     """Causal blind road estimator, batched over ``n_envs`` (a ``RoadEstimator``).
 
@@ -520,7 +530,7 @@ class OnlineRoadEstimator:
             raise ValueError(f"sensors must have shape ({k}, {N_SENSORS}); got {s.shape}")
         if f.shape != (k, 2):
             raise ValueError(f"force must have shape ({k}, 2); got {f.shape}")
-        v = np.asarray(speed, dtype=np.float64)
+        v = np.ascontiguousarray(speed, dtype=np.float64)
         if v.shape != (k,):
             raise ValueError(f"speed must have shape ({k},); got {v.shape}")
         return self._feed(idx, s.reshape(k, 1, N_SENSORS), f.reshape(k, 1, 2), v.reshape(k, 1))
@@ -549,6 +559,10 @@ class OnlineRoadEstimator:
             raise ValueError(f"speed must have shape ({k}, {n}); got {v.shape}")
         if n:
             self._feed(idx, s, f, v)
+        else:  # no samples: only the members are checked
+            code = check_batch(idx, s, f, v, self.min_speed, self.n_envs, self._started)
+            if code:
+                raise ValueError(batch_error(code, self.min_speed, idx, v))
 
     def _indices(self, indices: ArrayLike) -> np.ndarray:
         return indices if (isinstance(indices, np.ndarray) and indices.dtype == np.int64
@@ -559,15 +573,15 @@ class OnlineRoadEstimator:
         """The compiled update of samples ``s`` (k, T, 9), ``f`` (k, T, 2), ``v`` (k, T);
         returns the estimates after the last one (k, P + 3)."""
         k = idx.shape[0]
-        unset = None
         if self._n_unset:
-            if k and not (v.min() >= self.min_speed and v.max() < math.inf):
-                raise ValueError(
-                    f"speed must be finite and >= min_speed={self.min_speed:g} m/s; got "
-                    f"{v.ravel().tolist()}")
             inside = (idx >= 0) & (idx < self.n_envs)  # the kernel rejects the others
             unset = inside & ~self._delay_set[np.where(inside, idx, 0)]
             if unset.any():
+                # The first sample sets the delay prior: check the whole batch first, so
+                # that a rejected call changes nothing.
+                code = check_batch(idx, s, f, v, self.min_speed, self.n_envs, self._started)
+                if code:
+                    raise ValueError(batch_error(code, self.min_speed, idx, _shown(v)))
                 self._set_delay(idx[unset], v[unset, 0])
         out = np.empty((k, self.preview_steps + 3))
         if k >= _THREADED_BATCH and _THREADS > 1:
@@ -575,8 +589,5 @@ class OnlineRoadEstimator:
         else:
             code = _update_kernel(*self._kernel_args(idx, s, f, v, out))
         if code:
-            if unset is not None:
-                self._delay_set[idx[unset]] = False  # a rejected call changes nothing
-                self._n_unset = int((~self._delay_set).sum())
-            raise ValueError(batch_error(code, self.min_speed, idx, v.ravel()))
+            raise ValueError(batch_error(code, self.min_speed, idx, _shown(v)))
         return out

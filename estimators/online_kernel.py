@@ -1,6 +1,6 @@
 """The compiled kernel of :class:`estimators.online.OnlineRoadEstimator`: its settings
 record, the per-member state structure, the small solves of the body, delay and
-candidate-lag fits, and :func:`_update_kernel`, one sample per member over a batch.
+candidate-lag fits, and :func:`_update_kernel`, T samples per member over a batch.
 
 The method (what each fit solves and why) is described in :mod:`estimators.online`; this
 module holds only what runs compiled. Allocation free per sample; every array is the

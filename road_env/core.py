@@ -347,6 +347,8 @@ class HalfCarCore:
         The car reaches a driving state and the estimator sees the road it drives on, in
         every observation mode alike. The other members and the step outputs are untouched.
         """
+        if not idx.size:
+            return
         outputs = (self.terms, self.rewards, self.iters, self.status, self.power, self.steps,
                    self.sensors, self.obs)
         keep = [a.copy() for a in outputs]
@@ -404,8 +406,10 @@ class HalfCarCore:
         if callable(feed):
             feed(members, sensors, force, speed)
             return
-        for t in range(sensors.shape[1]):
-            self.estimator.update(members, sensors[:, t], force[:, t], speed[:, t])
+        for t in range(sensors.shape[1]):  # each step's samples as update receives them
+            self.estimator.update(members, np.ascontiguousarray(sensors[:, t]),
+                                  np.ascontiguousarray(force[:, t]),
+                                  np.ascontiguousarray(speed[:, t]))
 
     # ------------------------------------------------------------------ step
     def step(self, action: np.ndarray, active: np.ndarray) -> np.ndarray:

@@ -72,7 +72,8 @@ class RoadEstimator(Protocol):
     per member at once, ``sensors`` (k, T, 9), ``force`` (k, T, 2) and ``speed`` (k, T), and
     does what T calls of ``update`` do, without their estimates. The warm-up drive of a new
     drive runs in the compiled kernel and feeds its samples so, in pieces of at most 128
-    steps; an estimator without the method is given them by T calls of ``update``.
+    steps; an estimator without the method is given them by T calls of ``update``, whose
+    returns are not used (the first observation after the warm-up checks the estimate).
 
     The observation holds road *relative to the road under the rear wheel now*:
     ``h_2(t + i control_dt) - h_2(t)`` for the preview and ``h_1(t) - h_2(t)`` for the front

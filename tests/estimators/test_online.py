@@ -374,9 +374,12 @@ def test_a_bad_sequence_update_is_a_value_error_that_changes_nothing(passive):
         est.update_sequence(idx, bad, f, v)
     slow = v.copy()
     slow[0, 10] = 0.0
-    with pytest.raises(ValueError, match="speed must be finite"):
+    with pytest.raises(ValueError, match=r"speed must be finite.*got speed \[0.0\]"):
         est.update_sequence(idx, seq, f, slow)
+    with pytest.raises(ValueError, match="indices must be unique"):
+        est.update_sequence(np.array([1, 1]), seq[:, :0], f[:, :0], v[:, :0])
     fresh = make_est(n_envs=2)  # the rejected calls changed nothing
+    np.testing.assert_array_equal(est.delay, fresh.delay)  # not even the delay's prior
     est.update_sequence(idx, seq, f, v)
     fresh.update_sequence(idx, seq, f, v)
     np.testing.assert_array_equal(est.road_estimate, fresh.road_estimate)

@@ -611,6 +611,31 @@ def test_threaded_batch_kernel_matches_single_envs():
             assert vr[i] == r
 
 
+def test_a_threaded_batch_warms_its_estimator_up_as_single_envs_do():
+    """The estimated preview with the registered warm-up, sensor noise and speed noise, in a
+    batch large enough for the step and the default estimator to run on threads: sub-env i
+    equals a single env seeded seed + i, from the first observation on."""
+    from estimators.online import _THREADED_BATCH
+
+    n = _THREADED_BATCH + 5
+    kwargs = {"observation": "estimated", "road_class": "C", "warmup_seconds": 10.0,
+              "sensor_noise": 1.0, "speed_noise": 0.005, "speed_bias_range": 0.02}
+    venv = HalfCarVectorEnv(num_envs=n, **kwargs)
+    vobs, _ = venv.reset(seed=5)
+    picks = (0, n // 2, n - 1)
+    singles = {i: HalfCarEnv(**kwargs) for i in picks}
+    for i, env in singles.items():
+        np.testing.assert_array_equal(vobs[i], env.reset(seed=5 + i)[0])
+    assert vobs[picks[0], N_BLIND:].any()  # the warmed-up estimator gives a preview
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, n, 2))
+    for t in range(20):
+        vobs, vr, *_ = venv.step(actions[t])
+        for i, env in singles.items():
+            o, r, *_ = env.step(actions[t, i])
+            np.testing.assert_array_equal(vobs[i], o, err_msg=f"env {i} step {t}")
+            assert vr[i] == r
+
+
 def test_docstring_example_runs():
     import doctest
 
@@ -821,11 +846,13 @@ def test_planned_drives_match_single_envs_reset_with_those_options():
     venv.close()
 
 
-@pytest.mark.parametrize("observation", ["blind", "oracle"])
+@pytest.mark.parametrize("observation", ["blind", "oracle", "estimated"])
 def test_the_warm_up_drive_is_the_zero_action_steps_it_replaces(observation):
     """A new drive's 10 s warm-up (the compiled kernel in pieces, its measurement noise
-    drawn and skipped) leaves the car, the road and the noise stream where 1000 zero-action
-    steps of a drive without warm-up do: the first observations are equal to the bit."""
+    drawn and skipped, or added and recorded for the estimator) leaves the car, the road and
+    the noise stream where 1000 zero-action steps of a drive without warm-up do: the first
+    observations are equal to the bit (with an estimator, their part from the sensors: the
+    stepped drive's estimator has seen one sample more, the drive's start)."""
     kw = {"observation": observation, "sensor_noise": 1.0, "speed_bias_range": 0.02,
           "speed_noise": 0.005, "episode_seconds": 20.0}
     warmed = HalfCarEnv(warmup_seconds=10.0, **kw)
@@ -834,9 +861,10 @@ def test_the_warm_up_drive_is_the_zero_action_steps_it_replaces(observation):
     stepped.reset(seed=4)
     for _ in range(1000):
         obs_s, *_ = stepped.step(np.zeros(2))
-    np.testing.assert_array_equal(obs_w, obs_s)
-    np.testing.assert_array_equal(warmed.step(np.full(2, 0.3))[0],
-                                  stepped.step(np.full(2, 0.3))[0])
+    part = slice(0, N_BLIND) if observation == "estimated" else slice(None)
+    np.testing.assert_array_equal(obs_w[part], obs_s[part])
+    np.testing.assert_array_equal(warmed.step(np.full(2, 0.3))[0][part],
+                                  stepped.step(np.full(2, 0.3))[0][part])
 
 
 class _RecordingEstimator:
