@@ -76,6 +76,7 @@ __all__ = [
     "tyre_force_rows",
     "model_constants",
     "input_force",
+    "as_rows",
     "newmark_constants",
     "newmark_tuple",
     "NewmarkConstants",
@@ -216,8 +217,8 @@ def input_force(h: np.ndarray, u: np.ndarray, params: VehicleParams) -> np.ndarr
         Actuator force at the front and rear suspension (N), positive pushes the body up.
     """
     p = params
-    hs, single = _rows(h, 2)
-    us = np.broadcast_to(_rows(u, 2)[0], hs.shape)
+    hs, single = as_rows(h, 2)
+    us = as_rows(u, 2, len(hs))[0]
     out = np.zeros((hs.shape[0], 5))
     out[:, 1] = us[:, 0] + us[:, 1]
     out[:, 2] = -p.l_1 * us[:, 0] + p.l_2 * us[:, 1]
@@ -226,10 +227,14 @@ def input_force(h: np.ndarray, u: np.ndarray, params: VehicleParams) -> np.ndarr
     return out[0] if single else out
 
 
-def _rows(a: np.ndarray, width: int) -> tuple[np.ndarray, bool]:
-    """``a`` as float64 rows (k, width), and whether it was one row (width,)."""
+def as_rows(a: np.ndarray, width: int, count: int | None = None) -> tuple[np.ndarray, bool]:
+    """``a`` as C-contiguous float64 rows (k, width), one row repeated to ``count`` rows if
+    given, and whether it was one row (width,): the batch form the dynamics' functions take."""
     arr = np.asarray(a, dtype=np.float64)
-    return arr.reshape(-1, width), arr.ndim == 1
+    rows = arr.reshape(-1, width)
+    if count is not None:
+        rows = np.broadcast_to(rows, (count, width))
+    return np.ascontiguousarray(rows), arr.ndim == 1
 
 
 # Scalars the compiled steps read, hoisted out of the parameter array so that the batch
@@ -346,10 +351,10 @@ def _nonlinear_rows(x, h, p, out):
 def nonlinear_force(x: np.ndarray, h: np.ndarray, params: VehicleParams) -> np.ndarray:
     """F_NL(X, h), shape (5,), or (k, 5) for k rows of x (k, 5) and h (k, 2): the non-linear
     spring and tyre terms of Eq. 4-7."""
-    xs, single = _rows(x, 5)
-    hs = np.ascontiguousarray(np.broadcast_to(_rows(h, 2)[0], (xs.shape[0], 2)))
+    xs, single = as_rows(x, 5)
+    hs = as_rows(h, 2, len(xs))[0]
     terms = np.empty((xs.shape[0], 4))
-    _nonlinear_rows(np.ascontiguousarray(xs), hs, params.as_record(), terms)
+    _nonlinear_rows(xs, hs, params.as_record(), terms)
     g1, g2, w1, w2 = terms.T
     out = np.zeros((xs.shape[0], 5))
     out[:, 1] = g1 + g2
@@ -803,10 +808,8 @@ def static_equilibrium(
     NewtonConvergenceError
         If Newton does not converge (for example a force that tears the springs apart).
     """
-    hs, single = _rows(h, 2)
-    us = np.ascontiguousarray(np.broadcast_to(_rows(np.zeros(2) if u is None else u, 2)[0],
-                                              hs.shape))
-    hs = np.ascontiguousarray(hs)
+    hs, single = as_rows(h, 2)
+    us = as_rows(np.zeros(2) if u is None else u, 2, len(hs))[0]
     # Start from the rigid pose through both tyre contact points (body along the chord).
     phi = (hs[:, 1] - hs[:, 0]) / params.wheelbase
     z_b = hs[:, 0] + params.l_1 * phi

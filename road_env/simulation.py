@@ -12,6 +12,7 @@ from road_env.dynamics import (
     STATUS_OK,
     IntegratorSettings,
     NewtonConvergenceError,
+    as_rows,
     damping_matrix,
     effective_stiffness,
     entries,
@@ -111,15 +112,15 @@ def consistent_acceleration(
 ) -> np.ndarray:
     """A = M^-1 (F(h, u) - C V - K X - F_NL(X, h)): the acceleration Eq. 9 gives at (X, V);
     shape (5,), or (k, 5) for k rows of x, v (k, 5) and h, u (k, 2)."""
-    xs = np.asarray(x, dtype=np.float64).reshape(-1, 5)
-    vs = np.broadcast_to(np.asarray(v, dtype=np.float64).reshape(-1, 5), xs.shape)
-    hs = np.broadcast_to(np.asarray(h, dtype=np.float64).reshape(-1, 2), (xs.shape[0], 2))
+    xs, single = as_rows(x, 5)
+    vs = as_rows(v, 5, len(xs))[0]
+    hs = as_rows(h, 2, len(xs))[0]
     cmat, kmat = damping_matrix(params), stiffness_matrix(params)
     cv = np.array([cmat @ row for row in vs]).reshape(-1, 5)
     kx = np.array([kmat @ row for row in xs]).reshape(-1, 5)
     rhs = input_force(hs, u, params) - cv - kx - nonlinear_force(xs, hs, params)
     acc = rhs / np.diag(mass_matrix(params))
-    return acc[0] if np.ndim(x) == 1 else acc
+    return acc[0] if single else acc
 
 
 @dataclass(frozen=True)
