@@ -11,7 +11,8 @@
   :mod:`~estimators.online` (:class:`OnlineRoadEstimator`, registered as
   ``"wheel_eom_delay"``) is the causal estimator of the environment's
   ``"estimated"`` observation by default: the wheel's equation of motion inverted, with the
-  wheelbase delay estimated online; :mod:`~estimators.paper_ica`
+  wheelbase delay estimated online (``"wheel_eom_delay_hp"``: the same with its preview
+  entries high-passed, :func:`~estimators.online.high_passed_preview`); :mod:`~estimators.paper_ica`
   (:class:`PaperICAEstimator`, ``"paper_ica"``) is the paper's RobustICA as a streaming
   estimator, the one of ``observation="ica"``. Both follow the sensor layout of
   :mod:`road_env.simulation`. The names are the ``road_env.estimators`` entry points of

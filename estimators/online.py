@@ -168,7 +168,7 @@ from .online_kernel import (
     _update_kernel,
 )
 
-__all__ = ["OnlineRoadEstimator"]
+__all__ = ["HIGH_PASSED_PREVIEW_HZ", "OnlineRoadEstimator", "high_passed_preview"]
 
 
 # Batches of at least this many members are updated in parts on threads (the kernel
@@ -260,6 +260,13 @@ class OnlineRoadEstimator:
         corner's own estimate corrects the preview's reference, the rear road now
         (:func:`blend_reference`); 0 turns the correction off (the reference is then the
         front history read at the delay).
+    preview_hp : float, default 0.0
+        Corner [Hz] of a first-order high-pass through which every entry passes, each a
+        difference from the reference (the front entry, front road now minus rear road now,
+        and each preview entry, rear road ahead minus rear road now); the estimates
+        returned are the reference plus the filtered entries. It takes out the slow drift
+        that the double integrations carry into the entries while they settle (from rest,
+        for tens of seconds), which a policy turns into a static force. 0 turns it off.
 
     Attributes
     ----------
@@ -283,7 +290,7 @@ class OnlineRoadEstimator:
         memory: float = 60.0, f_hp: float = 0.02, lead: int = 8, iv_guard: float = 10.0,
         min_speed: float = 2.0, delay_memory: float = 20.0,
         delay_track: float = 2.0, delay_reset: float = 0.1, delay_spacing: float = 0.25,
-        force_data: float = 0.5, rear_hp: float = 2.0,
+        force_data: float = 0.5, rear_hp: float = 2.0, preview_hp: float = 0.0,
     ) -> None:
         self.n_envs = check_count("n_envs", n_envs)
         self.preview_steps = check_count("preview_steps", preview_steps)
@@ -297,6 +304,7 @@ class OnlineRoadEstimator:
             check_positive(name, value)
         check_nonnegative("force_data", force_data)
         check_nonnegative("rear_hp", rear_hp)
+        check_nonnegative("preview_hp", preview_hp)
         if not 0.0 < delay_spacing < 1.0:
             raise ValueError(f"delay_spacing must be in (0, 1) samples; got {delay_spacing!r}")
         if force_data >= 0.5 * memory:
@@ -315,6 +323,9 @@ class OnlineRoadEstimator:
             raise ValueError(f"f_hp ({f_hp!r} Hz) must be below the fit band ({band[0]!r} Hz)")
         if rear_hp >= nyq:
             raise ValueError(f"rear_hp must be below {nyq:g} Hz (0: off); got {rear_hp!r}")
+        if preview_hp >= band[0]:
+            raise ValueError(f"preview_hp must be below the fit band's low edge {band[0]:g} Hz "
+                             f"(0: off); got {preview_hp!r}")
         steps = {name: int(round(value / dt)) for name, value in (
             ("refit_every", refit_every), ("body_start", body_start),
             ("delay_start", body_start + settle), ("warmup", warmup),
@@ -335,7 +346,8 @@ class OnlineRoadEstimator:
                         "delay_memory": float(delay_memory),
                         "delay_track": float(delay_track), "delay_reset": float(delay_reset),
                         "delay_spacing": float(delay_spacing),
-                        "force_data": float(force_data), "rear_hp": float(rear_hp)}
+                        "force_data": float(force_data), "rear_hp": float(rear_hp),
+                        "preview_hp": float(preview_hp)}
         # The delay fit is solved on at least min_rows rows since its last restart (a
         # quarter of them for the first solve, at warmup): all rows after the first delay
         # move, at most 2 / band[0] seconds.
@@ -349,7 +361,9 @@ class OnlineRoadEstimator:
             delay_reset=float(delay_reset), fine_spacing=float(delay_spacing),
             min_rows=float(max(1, min(steps["warmup"] - steps["track"],
                                       round(2.0 / (band[0] * dt))))),
-            force_rows=float(force_data / dt), rear_blend=1.0 if rear_hp > 0.0 else 0.0))
+            force_rows=float(force_data / dt), rear_blend=1.0 if rear_hp > 0.0 else 0.0,
+            entry_hp=1.0 if preview_hp > 0.0 else 0.0,
+            entry_pole=math.exp(-2.0 * math.pi * preview_hp * dt)))
         self._bq = _sections(f_hp, dt)
         self._fit_sos = np.ascontiguousarray(butter(4, band, btype="band", fs=1 / dt,
                                                     output="sos"))
@@ -376,6 +390,7 @@ class OnlineRoadEstimator:
         self._ring = np.zeros((n, self._len, 2, N_CORNER))
         self._iring = np.zeros((n, self._len, 2))
         self._ering = np.zeros((n, self._len))
+        self._eh = np.zeros((n, self.preview_steps + 1, 2))
         self._pos = np.zeros(n, dtype=np.int64)
         self._count = np.zeros(n, dtype=np.int64)
         self._b_aa = np.zeros((n, N_BODY, N_BODY))
@@ -410,7 +425,7 @@ class OnlineRoadEstimator:
             "gain": self.body_gain, "body_ok": self._body_ok, "frows": self._frows,
             "d_za": self._d_za, "d_zy": self._d_zy, "d_aa": self._d_aa, "d_ay": self._d_ay,
             "d_yy": self._d_yy, "coef": self.coefficients, "ready": self.ready,
-            "road_est": self.road_estimate}
+            "road_est": self.road_estimate, "eh": self._eh}
         return _kernel_state(tuple(fields[name] for name in _STATE_FIELDS))
 
     def __getstate__(self) -> dict:
@@ -434,7 +449,7 @@ class OnlineRoadEstimator:
         idx = self._check_indices(indices)
         for name in ("_zf", "_zb", "_zi", "_zr", "_ring", "_iring", "_ering", "_b_aa", "_b_ay",
                      "body_gain", "_d_za", "_d_zy", "_d_aa", "_d_ay", "_d_yy", "road_estimate",
-                     "_dstate", "_cand", "_frows"):
+                     "_dstate", "_cand", "_frows", "_eh"):
             getattr(self, name)[idx] = 0.0
         self._pos[idx] = 0
         self._count[idx] = 0
@@ -591,3 +606,15 @@ class OnlineRoadEstimator:
         if code:
             raise ValueError(batch_error(code, self.min_speed, idx, _shown(v)))
         return out
+
+
+HIGH_PASSED_PREVIEW_HZ = 0.1
+"""``preview_hp`` of :func:`high_passed_preview` [Hz]: the corner of the policy features'
+leaky integrator (:data:`agents.features.TAU`, 1.6 s), a round value, not tuned."""
+
+
+def high_passed_preview(**kwargs: Any) -> OnlineRoadEstimator:
+    """:class:`OnlineRoadEstimator` with its entries high-passed at
+    :data:`HIGH_PASSED_PREVIEW_HZ` (``preview_hp``), its other options as given; registered
+    as ``"wheel_eom_delay_hp"``."""
+    return OnlineRoadEstimator(**{"preview_hp": HIGH_PASSED_PREVIEW_HZ, **kwargs})

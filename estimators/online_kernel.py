@@ -54,6 +54,8 @@ class Settings(NamedTuple):
     min_rows: float  # rows the delay fit needs since its last restart
     force_rows: float  # forced rows the body fit needs before its model is used under force
     rear_blend: float  # 1: the rear-now reference takes the rear estimate's high band; 0: not
+    entry_hp: float  # 1: the entries pass the first-order high-pass of pole entry_pole; 0: not
+    entry_pole: float  # pole of that high-pass, exp(-2 pi preview_hp dt)
 
 
 _read_settings = record_reader(Settings)
@@ -339,13 +341,30 @@ def _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy, m
         d_yy[i] = 0.0
 
 
+@njit(inline="always")
+def high_pass_entries(out, r, eh, i, a):
+    """The entries of row ``r`` of ``out`` (the differences from the reference ``out[r, 2]``:
+    ``out[r, 0] - out[r, 2]``, the front entry, and ``out[r, 2 + m] - out[r, 2]``, the
+    preview entries) through a first-order high-pass of pole ``a``, ``y_n = a (y_{n-1} + x_n -
+    x_{n-1})``, written back as reference plus output. ``eh[i, m]`` holds entry m's last
+    input and output (0 for the front entry)."""
+    n_entries = out.shape[1] - 2
+    for m in range(n_entries):
+        c = 0 if m == 0 else 2 + m
+        x_n = out[r, c] - out[r, 2]
+        y_n = a * (eh[i, m, 1] + x_n - eh[i, m, 0])
+        eh[i, m, 0] = x_n
+        eh[i, m, 1] = y_n
+        out[r, c] = out[r, 2] + y_n
+
+
 # The update kernel's constants and per-member state, passed as one numba structure
 # (road_env.layout.ArrayStructType). Its fields are the estimator's own arrays, in this order.
 _STATE_FIELDS = (
     "started", "settings", "bq", "fit_sos", "ins_sos", "ref_sos", "taps", "k0", "dstate",
     "cand", "steps", "zf", "zb", "zi", "zr", "ring", "iring", "ering", "pos", "count", "b_aa",
     "b_ay", "gain", "body_ok", "frows", "d_za", "d_zy", "d_aa", "d_ay", "d_yy", "coef",
-    "ready", "road_est")
+    "ready", "road_est", "eh")
 
 
 @structref.register
@@ -387,16 +406,18 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
     iring (N, L, 2) instrument stencil input; ering (N, L) front-estimate history; cand
     (N, 3, _N_PACK) the candidate-lag fits; dstate (N, 5) the delay state (``_D_*``
     columns); frows (N, 2) the rows with a non-zero force, forgotten as the body fit's rows
-    (column 0), and their count at the body fit's last solve (column 1).
+    (column 0), and their count at the body fit's last solve (column 1); eh (N, P + 1, 2)
+    the entries' high-pass (:func:`high_pass_entries`): per entry (0 the front entry, m the
+    preview entry m) its last input and output.
     """
     (started, settings, bq, fit_sos, ins_sos, ref_sos, taps, k0, dstate, cand, steps,
      zf, zb, zi, zr, ring, iring, ering, pos, count, b_aa, b_ay, gain, body_ok, frows,
-     d_za, d_zy, d_aa, d_ay, d_yy, coef, ready, road_est) = (
+     d_za, d_zy, d_aa, d_ay, d_yy, coef, ready, road_est, eh) = (
         st.started, st.settings, st.bq, st.fit_sos, st.ins_sos, st.ref_sos, st.taps,
         st.k0, st.dstate, st.cand, st.steps, st.zf, st.zb, st.zi, st.zr, st.ring,
         st.iring, st.ering, st.pos, st.count, st.b_aa, st.b_ay, st.gain, st.body_ok,
         st.frows, st.d_za, st.d_zy, st.d_aa, st.d_ay, st.d_yy, st.coef, st.ready,
-        st.road_est)
+        st.road_est, st.eh)
     code = check_batch(idx, sensors, force, speed, min_speed, steps.shape[0], started)
     if code != 0:
         return code
@@ -580,6 +601,8 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                              ready)
             preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
             blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
+            if cfg.entry_hp > 0.0:
+                high_pass_entries(out, r, eh, i, cfg.entry_pole)
             for c in range(out.shape[1]):  # never hand out a non-finite value
                 if not math.isfinite(out[r, c]):
                     out[r, c] = 0.0

@@ -4,7 +4,8 @@ the registry of estimators by name.
 ``road_env`` implements no estimator and imports none. Packages offer estimators through
 the entry-point group :data:`ENTRY_POINT_GROUP` (this project's ``estimators`` package does
 so in ``pyproject.toml``: ``"wheel_eom_delay"``, the default of ``observation="estimated"``,
-and ``"paper_ica"``, the one of ``observation="ica"``), or at run time with
+``"wheel_eom_delay_hp"``, the same with its entries high-passed, and ``"paper_ica"``, the
+one of ``observation="ica"``), or at run time with
 :func:`register_estimator`. The environment's ``estimator=`` argument takes a registered
 name or a factory.
 

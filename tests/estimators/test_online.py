@@ -386,3 +386,27 @@ def test_a_bad_sequence_update_is_a_value_error_that_changes_nothing(passive):
     np.testing.assert_array_equal(est.delay, fresh.delay)
     est.update_sequence(idx, seq[:, :0], f[:, :0], v[:, :0])  # no samples: nothing to do
     np.testing.assert_array_equal(est.road_estimate, fresh.road_estimate)
+
+
+@pytest.mark.parametrize("preview_hp", [-0.1, float("nan"), 0.5, 2.0])
+def test_bad_preview_hp_is_a_value_error(preview_hp):
+    with pytest.raises(ValueError, match="preview_hp"):
+        make_est(preview_hp=preview_hp)
+
+
+def test_the_preview_high_pass_is_a_first_order_filter_of_the_entries(passive):
+    """With ``preview_hp`` the entries (differences from the reference) are those without it
+    through scipy's first-order high-pass ``a (1 - z^-1) / (1 - a z^-1)``; the reference and
+    the rear estimate are unchanged (the filter acts on the outputs only)."""
+    from scipy.signal import lfilter
+
+    sens, force, _ = passive
+    plain = run(make_est(), sens, force, 25.0)
+    filtered = run(make_est(preview_hp=0.3), sens, force, 25.0)
+    np.testing.assert_array_equal(filtered[:, 1:3], plain[:, 1:3])
+    a = np.exp(-2 * np.pi * 0.3 * DT)
+    cols = [0, *range(3, plain.shape[1])]
+    want = lfilter([a, -a], [1.0, -a], plain[:, cols] - plain[:, 2:3], axis=0)
+    np.testing.assert_allclose(filtered[:, cols] - filtered[:, 2:3], want, rtol=0, atol=1e-12)
+    assert np.abs(want - (plain[:, cols] - plain[:, 2:3])).max() > 1e-4  # it does filter
+
