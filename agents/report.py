@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from agents.evaluate import Protocol
 
 __all__ = ["format_table", "write_results", "seeds_section", "learned_families",
-           "own_return_lines", "recovery_lines"]
+           "own_return_lines", "recovery_lines", "three_digits"]
 
 _LEARNED = ("sac", "td3", "ppo")
 _MODES = ("blind", "estimated", "ica", "oracle_rear", "oracle")
@@ -35,11 +35,23 @@ def _learned(family: str) -> tuple[str, str] | None:
 
 
 def learned_families(families: list[str]) -> dict[str, dict[str, str]]:
-    """``{recipe: {mode: family}}`` of the learned families present."""
+    """``{recipe: {mode: family}}`` of the learned families present. A recipe without blind
+    agents that varies another (:func:`agents.statistics.base_recipe`) takes that recipe's
+    blind, oracle_rear and oracle families as its references, where it has none of its
+    own."""
+    from agents.statistics import base_recipe
+
     out: dict[str, dict[str, str]] = {}
     for fam in families:
         if (parts := _learned(fam)) is not None:
             out.setdefault(parts[0], {})[parts[1]] = fam
+    with_blind = [r for r, m in out.items() if "blind" in m]
+    for recipe, modes in out.items():
+        base = None if "blind" in modes else base_recipe(recipe, with_blind)
+        if base is not None:
+            for mode in ("blind", "oracle_rear", "oracle"):
+                if mode in out[base]:
+                    modes.setdefault(mode, out[base][mode])
     return out
 
 
@@ -171,7 +183,8 @@ def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str
         cols = []
         for c in classes:
             iqm, mean = vals[c]
-            text = _sig3(iqm) if len(by_family[f]) == 1 else f"{_sig3(iqm)} ({_sig3(mean)})"
+            text = (three_digits(iqm) if len(by_family[f]) == 1
+                    else f"{three_digits(iqm)} ({three_digits(mean)})")
             if (damper is not None and _learned(f) is not None
                     and not iqm > damper[c][0]):
                 text += " (below added-damping)"
@@ -180,7 +193,7 @@ def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str
     return lines
 
 
-def _sig3(value: float) -> str:
+def three_digits(value: float) -> str:
     """``value`` without an exponent, to two decimals below 10, one below 100 and none
     above (-5.11, -56.5, -933, -5384): at least three significant digits from 1 on."""
     digits = 2 if abs(value) < 10 else 1 if abs(value) < 100 else 0

@@ -20,6 +20,7 @@ protocol's cells (:meth:`agents.evaluate.Protocol.cells`).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,7 +30,7 @@ from agents.baselines import CONTROLLERS
 if TYPE_CHECKING:
     from agents.evaluate import Protocol
 
-__all__ = ["INFO_ORDER", "best_classical", "blind_references", "ci95", "compare",
+__all__ = ["INFO_ORDER", "base_recipe", "best_classical", "blind_references", "ci95", "compare",
            "paired_change", "protocol_mean", "summarise"]
 
 INFO_ORDER = {"blind": 0, "estimated": 1, "oracle_rear": 2, "oracle": 3}
@@ -100,17 +101,34 @@ def protocol_mean(res: dict, metric: str, n_cells: int) -> float:
     return float(np.mean(vals))
 
 
+def base_recipe(recipe: str, candidates: Iterable[str]) -> str | None:
+    """The recipe that ``recipe`` varies: the longest of ``candidates`` that it extends as
+    ``<base>_<variant>`` (``ppo_linear_comfort`` for ``ppo_linear_comfort_hp``), or None."""
+    bases = [r for r in candidates if recipe.startswith(r + "_")]
+    return max(bases, key=len) if bases else None
+
+
 def blind_references(results: dict[str, dict], name: str) -> list[str]:
     """The trained blind agents a trained agent with a preview is paired with.
 
     Those of its recipe (family ``<recipe>-blind`` for its ``<recipe>-<mode>``) and its
     training seed (``train_seed``, from the run's configuration); of its recipe when none has
-    its seed; every trained blind agent when its recipe has none.
+    its seed. A recipe without blind agents is paired as the recipe it varies: the longest
+    ``<base>`` with blind agents that it extends as ``<base>_<variant>`` (a recipe on
+    another estimator has no blind agents of its own). Every trained blind agent when there
+    is none.
     """
     blind = [k for k, r in results.items()
              if k not in CONTROLLERS and r["observation"] == "blind"]
-    recipe = results[name].get("family", name).rpartition("-")[0]
-    same = [k for k in blind if results[k].get("family", k).rpartition("-")[0] == recipe]
+
+    def recipe_of(key: str) -> str:
+        return results[key].get("family", key).rpartition("-")[0]
+
+    recipe = recipe_of(name)
+    same = [k for k in blind if recipe_of(k) == recipe]
+    if not same:
+        base = base_recipe(recipe, {recipe_of(k) for k in blind})
+        same = [k for k in blind if recipe_of(k) == base]
     seed = results[name].get("train_seed")
     seeded = [k for k in same if seed is not None and results[k].get("train_seed") == seed]
     return seeded or same or blind

@@ -1,5 +1,5 @@
 """``python -m experiments.preview_swap``: the estimated-preview agents of a family driven
-with the true rear preview in place of their estimate.
+with the true rear preview in place of their estimate, and with no preview.
 
 The estimated agents of a family score worse than its blind ones on the evaluation
 protocol. This asks whether their policy or their input is the cause: the same agents, on
@@ -10,13 +10,20 @@ estimate. If they then drive as the family's oracle agents do, what they learned
 and the estimate's error is what costs them; if not, the training is. Where the family's
 ``oracle_rear`` agents are shipped (trained on those true entries, the estimated layout),
 their row shows what training on a perfect estimate gives, without the oracle's front-wheel
-look-ahead.
+look-ahead. The same agents are also driven with their preview read as a flat road (every
+rear-preview entry and the front entry 0, the masks as the env gives them): if they then
+drive better than with their estimate, the weights they learned on the estimated entries
+cost more than the entries bring; and with the estimator's entries high-passed
+(``"wheel_eom_delay_hp"``: ``preview_hp`` =
+:data:`estimators.online.HIGH_PASSED_PREVIEW_HZ`), which takes out the slow part of the
+estimate's error and of the entries alike.
 
 ``python -m experiments.preview_swap --vehicle V [--family ppo_linear_comfort] [--episodes 5]
 [--seed 0] [--episode-seconds 10] --out DIR`` runs the shipped agents of
 ``agents/shipped/V/<family>-{blind,oracle,estimated}-s*``; writes ``results.md`` and
-``results.json`` to ``--out`` (atomically) and prints the table: per road class, seat a_w
-and actuator force RMS, means over the cells and the family's seeds.
+``results.json`` to ``--out`` (atomically) and prints the table: per road class, seat a_w,
+actuator force RMS, suspension travel RMS and the environment's return per episode, means
+over the cells and the family's seeds.
 """
 
 from __future__ import annotations
@@ -36,6 +43,8 @@ from experiments._io import write_report
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "agents" / "shipped"
+HIGH_PASSED = "wheel_eom_delay_hp"
+"""The estimator of the high-passed row (:func:`estimators.online.high_passed_preview`)."""
 
 
 class TruePreview:
@@ -65,11 +74,62 @@ class TruePreview:
                                   episode_start=episode_start, deterministic=deterministic)
 
 
+class NoPreview:
+    """An ``"estimated"`` agent whose preview reads as a flat road: the rear-preview entries
+    and the front entry of its observation set to 0 (the masks unchanged)."""
+
+    def __init__(self, agent: Any) -> None:
+        from road_env.observation import observation_layout
+
+        if agent.observation != "estimated":
+            raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation; "
+                             "NoPreview takes an 'estimated' agent")
+        layout = observation_layout("estimated", agent.preview_steps, agent.actuation)
+        self.entries = np.array([k for k, (name, *_) in enumerate(layout)
+                                 if name.startswith("rear_preview_")
+                                 and not name.startswith("rear_preview_valid_")
+                                 or name == "front_road_now_minus_rear_road_now"])
+        self.agent, self.observation, self.estimator = agent, agent.observation, agent.estimator
+        self.actuation, self.name = agent.actuation, agent.name
+
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.array(observation, copy=True)
+        obs[..., self.entries] = 0.0
+        return self.agent.predict(obs, state=state, episode_start=episode_start,
+                                  deterministic=deterministic)
+
+
+class HighPassedPreview:
+    """An ``"estimated"`` agent of the default estimator run with that estimator's entries
+    high-passed (:data:`HIGH_PASSED`, its other options unchanged)."""
+
+    observation = "estimated"
+    estimator = HIGH_PASSED
+
+    def __init__(self, agent: Any) -> None:
+        from road_env.config import DEFAULT_ESTIMATOR
+
+        if agent.observation != "estimated" or agent.estimator != DEFAULT_ESTIMATOR:
+            raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation with "
+                             f"estimator {agent.estimator!r}; HighPassedPreview takes an "
+                             f"'estimated' agent of {DEFAULT_ESTIMATOR!r}")
+        self.agent, self.actuation, self.name = agent, agent.actuation, agent.name
+
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        return self.agent.predict(observation, state=state, episode_start=episode_start,
+                                  deterministic=deterministic)
+
+
 def _summary(results: Sequence[dict[str, Any]], classes: np.ndarray) -> dict[str, Any]:
-    """Per class and overall: mean seat a_w and force RMS over the cells and the runs."""
+    """Per class and overall: mean seat a_w, force RMS, suspension travel RMS and return
+    over the cells and the runs."""
     out: dict[str, Any] = {}
     for key in [*sorted(set(classes.tolist())), "all"]:
-        vals = {m: [] for m in ("seat_a_w", "force_rms")}
+        vals = {m: [] for m in ("seat_a_w", "force_rms", "travel_rms", "return")}
         for res in results:
             sel = (np.ones_like(res["cell"], dtype=bool) if key == "all"
                    else np.isin(res["cell"], np.flatnonzero(classes == key)))
@@ -83,9 +143,11 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
         episode_seconds: float = 10.0, burn_in_seconds: float | None = None,
         warmup_seconds: float = 0.0) -> list[dict[str, Any]]:
     """Rows: passive, the family's blind and oracle agents, its oracle_rear agents (the
-    estimated entries, true) where they are shipped, its estimated agents, and the
-    estimated agents with the true preview; ``burn_in_seconds`` (default: the evaluation
-    command's) and ``warmup_seconds`` as in :class:`agents.evaluate.Protocol`."""
+    estimated entries, true) where they are shipped, its estimated agents, the estimated
+    agents with the true preview, with their preview read as 0 and with the entries
+    high-passed (:class:`HighPassedPreview`); ``burn_in_seconds``
+    (default: the evaluation command's) and ``warmup_seconds`` as in
+    :class:`agents.evaluate.Protocol`."""
     from agents.baselines import make_controller
     from agents.evaluate import EVALUATION_BURN_IN_SECONDS, Protocol, rollout
     from agents.training import TrainedAgent, vehicle_settings
@@ -98,25 +160,30 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
     rows = [{"name": "passive", "what": "reference", "runs": 1,
              **_summary([rollout(make_controller("passive"), protocol, keep_traces=False)],
                         classes)}]
-    for mode, what in (("blind", "the family's blind agents"),
-                       ("oracle", "the family's oracle agents (true preview)"),
-                       ("oracle_rear", "the family's oracle_rear agents (trained on the true "
-                                       "rear preview)"),
-                       ("estimated", "the family's estimated agents (their estimate)"),
-                       ("estimated", "the same agents given the true rear preview")):
+    groups = (("blind", "the family's blind agents", None, ""),
+              ("oracle", "the family's oracle agents (true preview)", None, ""),
+              ("oracle_rear", "the family's oracle_rear agents (trained on the true rear "
+                              "preview)", None, ""),
+              ("estimated", "the family's estimated agents (their estimate)", None, ""),
+              ("estimated", "the same agents given the true rear preview", TruePreview,
+               " given the true preview"),
+              ("estimated", "the same agents with their preview read as 0", NoPreview,
+               " with no preview"),
+              ("estimated", f"the same agents with the entries high-passed ({HIGH_PASSED})",
+               HighPassedPreview, f" with {HIGH_PASSED}"))
+    for mode, what, wrap, suffix in groups:
         dirs = sorted((SHIPPED / vehicle).glob(f"{family}-{mode}-s*"))
         if not dirs and mode == "oracle_rear":
             continue
         if not dirs:
             raise ValueError(f"no shipped {family}-{mode} agents for {vehicle!r} in "
                              f"{SHIPPED / vehicle}")
-        swap = what.startswith("the same")
         results = []
         for d in dirs:
             agent = TrainedAgent(d)
-            results.append(rollout(TruePreview(agent) if swap else agent, protocol,
+            results.append(rollout(wrap(agent) if wrap else agent, protocol,
                                    keep_traces=False))
-        name = f"{family}-{mode}" + (" given the true preview" if swap else "")
+        name = f"{family}-{mode}{suffix}"
         rows.append({"name": name, "what": what, "runs": len(dirs),
                      **_summary(results, classes)})
     return rows
@@ -124,12 +191,17 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """Markdown table of the rows."""
+    from agents.report import three_digits
+
     keys = [k for k in rows[0] if k not in ("name", "what", "runs")]
     head = "| agents | runs | " + " | ".join(
-        f"{'all' if k == 'all' else 'class ' + k} a_w / force" for k in keys) + " |"
+        f"{'all' if k == 'all' else 'class ' + k} a_w / force / travel / return"
+        for k in keys) + " |"
     lines = [head, "|---|---|" + "---|" * len(keys)]
     for r in rows:
-        cells = " | ".join(f"{r[k]['seat_a_w']:.3f} / {r[k]['force_rms']:.0f} N" for k in keys)
+        cells = " | ".join(f"{r[k]['seat_a_w']:.3f} / {r[k]['force_rms']:.0f} N / "
+                           f"{1e3 * r[k]['travel_rms']:.1f} mm / "
+                           f"{three_digits(r[k]['return'])}" for k in keys)
         lines.append(f"| {r['name']} | {r['runs']} | {cells} |")
     return "\n".join(lines)
 
@@ -165,11 +237,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds, burn,
                args.warmup_seconds)
     command = command_line(parser, argv)
-    text = (f"# Estimated-preview agents given the true preview\n\nCommand: `{command}`\n\n"
+    text = (f"# Estimated-preview agents given the true preview, and no preview\n\n"
+            f"Command: `{command}`\n\n"
             f"Vehicle {args.vehicle}; the evaluation protocol's held-out roads "
             f"({args.episodes} episode(s) of {args.episode_seconds:g} s per cell, seed "
             f"{args.seed}; scored after {scored_after(args.warmup_seconds, burn)}); seat a_w "
-            f"[m/s^2] and actuator force RMS, means over the cells and the runs.\n\n"
+            f"[m/s^2], actuator force RMS, suspension travel RMS (both "
+            f"corners) and the environment's return per episode, means over the cells "
+            f"and the runs.\n\n"
             f"{table(rows)}\n")
     write_report(Path(args.out), text,
                  {"command": command, "vehicle": args.vehicle, "family": args.family,

@@ -88,3 +88,11 @@ def test_a_preview_agent_is_paired_with_the_blind_agent_of_its_recipe_and_seed()
     assert blind_references(results, "ppo-estimated-s7") == ["ppo-blind-s0", "ppo-blind-s1"]
     assert blind_references(results, "this run (sac-estimated-s0)") == [
         "ppo-blind-s0", "ppo-blind-s1", "ppo_linear-blind-s1"]
+    # A recipe without blind agents: those of the longest recipe it extends as <base>_<x>.
+    results["ppo_linear_hp-estimated-s1"] = run("ppo_linear_hp-estimated", "estimated", 1)
+    results["ppo_lin-estimated-s1"] = run("ppo_lin-estimated", "estimated", 1)
+    results["td3_hp-estimated-s1"] = run("td3_hp-estimated", "estimated", 1)
+    assert blind_references(results, "ppo_linear_hp-estimated-s1") == ["ppo_linear-blind-s1"]
+    assert blind_references(results, "ppo_lin-estimated-s1") == ["ppo-blind-s1"]
+    assert blind_references(results, "td3_hp-estimated-s1") == [
+        "ppo-blind-s0", "ppo-blind-s1", "ppo_linear-blind-s1"]

@@ -130,6 +130,12 @@ def test_learned_families_group_by_recipe_and_mode():
                    "ppo_linear": {"blind": "ppo_linear-blind",
                                   "estimated": "ppo_linear-estimated"},
                    "sac": {"blind": "sac-blind"}}
+    # A recipe without blind agents takes the references of the recipe it varies.
+    got = learned_families(["ppo_linear-blind", "ppo_linear-oracle", "ppo-blind",
+                            "ppo_linear_hp-estimated", "td3_x-estimated"])
+    assert got["ppo_linear_hp"] == {"estimated": "ppo_linear_hp-estimated",
+                                    "blind": "ppo_linear-blind", "oracle": "ppo_linear-oracle"}
+    assert got["td3_x"] == {"estimated": "td3_x-estimated"}
 
 
 def test_the_warm_up_is_a_passive_drive_before_the_burn_in():

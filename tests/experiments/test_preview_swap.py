@@ -3,10 +3,13 @@
 import json
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.training import TrainedAgent
+import road_env
+from agents.training import TrainedAgent, vehicle_settings
+from estimators.online import HIGH_PASSED_PREVIEW_HZ
 from experiments import preview_swap
 
 SHIPPED = Path(preview_swap.__file__).resolve().parent.parent / "agents" / "shipped"
@@ -26,6 +29,54 @@ def test_the_agent_reads_the_oracle_observations_own_entries():
             TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-oracle-s0"))
 
 
+def test_no_preview_zeroes_the_entries_and_keeps_the_rest():
+    from road_env.observation import observation_layout
+
+    agent = TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-estimated-s0")
+    blanked = preview_swap.NoPreview(agent)
+    assert (blanked.observation, blanked.estimator) == ("estimated", agent.estimator)
+    names = [n for n, *_ in observation_layout("estimated", agent.preview_steps)]
+    zeroed = [names[k] for k in blanked.entries]
+    assert zeroed == [f"rear_preview_{i}" for i in range(1, agent.preview_steps + 1)] + [
+        "front_road_now_minus_rear_road_now"]
+    env = gym.make_vec("road_env/HalfCar-v0", num_envs=3,
+                       vectorization_mode="vector_entry_point", road_class="C",
+                       **vehicle_settings("passenger_car_25ms"))
+    obs, _ = env.reset(seed=0)
+    env.close()
+    seen = obs.copy()
+    start = np.ones(3, dtype=bool)
+    got, _ = blanked.predict(obs, episode_start=start)
+    np.testing.assert_array_equal(obs, seen)  # the caller's observation is left alone
+    flat = obs.copy()
+    flat[:, blanked.entries] = 0.0
+    want, _ = agent.predict(flat, episode_start=start)
+    np.testing.assert_array_equal(got, want)
+    assert np.abs(got - agent.predict(obs, episode_start=start)[0]).max() > 1e-3
+    with pytest.raises(ValueError, match="NoPreview takes an 'estimated' agent"):
+        preview_swap.NoPreview(
+            TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-blind-s0"))
+
+
+def test_the_high_passed_row_runs_the_default_estimator_with_preview_hp():
+    agent = TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-estimated-s0")
+    from road_env.estimator import resolve_estimator
+
+    hp = preview_swap.HighPassedPreview(agent)
+    est = resolve_estimator(hp.estimator)(n_envs=2, sim_dt=1e-3, control_dt=0.01,
+                                          params=road_env.VehicleParams(),
+                                          preview_steps=agent.preview_steps)
+    assert est.options["preview_hp"] == HIGH_PASSED_PREVIEW_HZ == 0.1
+    assert {k: v for k, v in est.options.items() if k != "preview_hp"} == {
+        k: v for k, v in resolve_estimator("wheel_eom_delay")(
+            n_envs=2, sim_dt=1e-3, control_dt=0.01, params=road_env.VehicleParams(),
+            preview_steps=agent.preview_steps).options.items() if k != "preview_hp"}
+    assert hp.observation == "estimated" and hp.predict is not agent.predict
+    with pytest.raises(ValueError, match="HighPassedPreview takes an 'estimated' agent"):
+        preview_swap.HighPassedPreview(
+            TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-oracle-s0"))
+
+
 def test_the_table_holds_every_group_of_the_family(tmp_path):
     out = tmp_path / "swap"
     assert preview_swap.main(["--vehicle", "passenger_car_25ms", "--episodes", "1",
@@ -35,10 +86,14 @@ def test_the_table_holds_every_group_of_the_family(tmp_path):
     assert [r["name"] for r in rows] == [
         "passive", "ppo_linear_comfort-blind", "ppo_linear_comfort-oracle",
         "ppo_linear_comfort-oracle_rear", "ppo_linear_comfort-estimated",
-        "ppo_linear_comfort-estimated given the true preview"]
+        "ppo_linear_comfort-estimated given the true preview",
+        "ppo_linear_comfort-estimated with no preview",
+        "ppo_linear_comfort-estimated with wheel_eom_delay_hp"]
     assert rows[0]["all"]["force_rms"] == 0.0 and all(r["runs"] == 5 for r in rows[1:])
+    assert all(r["all"]["return"] < 0 for r in rows)
     text = (out / "results.md").read_text()
     assert "| ppo_linear_comfort-estimated given the true preview | 5 |" in text
+    assert "| ppo_linear_comfort-estimated with no preview | 5 |" in text
     assert "scored after 10 s under the controller" in text
 
 
