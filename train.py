@@ -14,9 +14,10 @@ drive draws its road class, speed and event (the recipe's ``RandomRoadWrapper`` 
 ``--road-classes``, ``--speeds``, ``--events``, ``--episodes-per-drive``) on training road
 seeds; the EvalCallback scores the policy on fixed validation roads and keeps the best
 model; the seeds of both are disjoint from those of ``python -m agents.evaluate`` (see
-:mod:`agents.training`). A recipe's ``env_kwargs`` (the reward's weights,
-:data:`agents.hyperparams.TRAINING_ENV_KEYS`) set the training and validation envs; the
-final evaluation, like ``agents.evaluate``, scores the environment's own reward.
+:mod:`agents.training`). A recipe's ``env_kwargs`` (the reward's weights and the
+estimator, :data:`agents.hyperparams.TRAINING_ENV_KEYS`) set the training and validation
+envs; the final evaluation, like ``agents.evaluate``, scores the environment's own reward,
+with the agent's estimator.
 ``--out DIR`` receives:
 
 * ``model.zip``: the best model on the validation roads (``final_model.zip``: the last),
@@ -209,7 +210,6 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         if args.observation not in OBSERVATIONS:
             raise ValueError(
                 f"--observation {args.observation!r} is unknown; allowed: {list(OBSERVATIONS)}")
-        estimator = resolve_estimator(args.observation)
         if args.vehicle not in VEHICLES:
             raise ValueError(f"--vehicle {args.vehicle!r} is unknown; allowed: {list(VEHICLES)}")
         if args.actuation not in ACTUATIONS:
@@ -219,6 +219,7 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
             raise ValueError(f"--vec-env {args.vec_env!r} is unknown; allowed: {list(VEC_ENVS)}")
         source, entry = _recipe_entry(args)
         recipe = parse_recipe(args.algo, entry, source=f"{Path(source).name}[{ENV_ID}]")
+        estimator = resolve_estimator(args.observation, recipe.env_kwargs.get("estimator"))
         roads = _roads(args, recipe)
         for name in ("eval_freq", "eval_episodes", "checkpoint_freq", "torch_threads"):
             value = getattr(args, name)
@@ -398,7 +399,8 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
     extra = dict(cfg["env_kwargs"])
     if cfg.get("estimator") is not None:
         extra.setdefault("estimator", cfg["estimator"])
-    # The recipe's env_kwargs (reward weights) set the training and validation envs only.
+    # The recipe's env_kwargs (reward weights, estimator) set the training and validation
+    # envs; the estimator is also the run's configuration's, which evaluation reads.
     env_kwargs = env_kwargs_for(cfg["observation"],
                                 **{**vehicle_settings(cfg.get("vehicle", "paper")), **extra,
                                    **recipe.env_kwargs})

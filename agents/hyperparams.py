@@ -19,7 +19,8 @@ settings, as rl-zoo3 writes them::
       ...
 
 ``env_kwargs`` (rl-zoo3 passes them to ``gym.make``) may set only the reward's weights
-(:data:`TRAINING_ENV_KEYS`): a training choice, as the wrappers are.
+and the road estimator of the estimated preview (:data:`TRAINING_ENV_KEYS`): training
+choices, as the wrappers are.
 
 ``python -m rl_zoo3.train --algo ppo --env road_env/HalfCar-v0 --gym-packages road_env
 --conf-file hyperparams/ppo.yml`` reads the same file. :func:`load_recipe` checks every
@@ -58,10 +59,13 @@ _POLICY_KEYS = {"net_arch": (list, dict), "log_std_init": float, "squash_output"
                 "ortho_init": bool, "use_expln": bool, "full_std": bool,
                 "activation_fn": type, "n_critics": int, "share_features_extractor": bool}
 TRAINING_ENV_KEYS = {"w_comfort": float, "w_travel": float, "w_tyre_load": float,
-                     "w_actuator": float, "termination_penalty": float}
+                     "w_actuator": float, "termination_penalty": float, "estimator": str}
 """The ``env_kwargs`` a recipe may set: the reward's weights of the training and validation
-envs (:class:`road_env.config.HalfCarConfig`). The vehicle, the observation and the episode
-come from train.py's options; evaluation always scores the environment's own reward."""
+envs (:class:`road_env.config.HalfCarConfig`) and ``estimator``, a registered road estimator
+(:func:`road_env.estimator.available_estimators`) of the estimated preview, which the
+agent then reads in training and in evaluation alike. The vehicle, the observation and the
+episode come from train.py's options; evaluation always scores the environment's own
+reward."""
 _ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU")
 # (low, high, low_open, high_open) per algorithm argument
 _RANGES: dict[str, tuple[float, float, bool, bool]] = {
@@ -333,8 +337,15 @@ def parse_recipe(algo: str, entry: dict[str, Any], source: str = "") -> Recipe:
     env_kwargs = _check_mapping("env_kwargs",
                                 _literal(entry.get("env_kwargs", {}), "env_kwargs", source),
                                 TRAINING_ENV_KEYS, source, "a dict")
+    if "estimator" in env_kwargs:
+        from road_env.estimator import available_estimators
+
+        if env_kwargs["estimator"] not in available_estimators():
+            raise ValueError(f"{_where(source, 'env_kwargs.estimator')} = "
+                             f"{env_kwargs['estimator']!r} is not a registered estimator; "
+                             f"allowed: {available_estimators()}")
     for k, v in env_kwargs.items():
-        if not (math.isfinite(v) and v >= 0.0):
+        if k != "estimator" and not (math.isfinite(v) and v >= 0.0):
             raise ValueError(f"{_where(source, 'env_kwargs.' + k)} = {v!r} is out of range; "
                              "allowed: a finite number >= 0")
     noise = None

@@ -69,12 +69,15 @@ def test_the_10m_half_learning_rate_recipe_differs_only_in_its_budget():
     ({"env_wrapper": ["gymnasium.wrappers.ClipAction"]}, "is not allowed; allowed:"),
     ({"use_sde": "yes"}, "use_sde must be bool, got 'yes'"),
     ({"env_kwargs": {"speed": 20.0}}, "env_kwargs: unknown key 'speed'; allowed: "
-                                      "['termination_penalty', 'w_actuator', 'w_comfort',"),
+                                      "['estimator', 'termination_penalty', 'w_actuator',"),
     ({"env_kwargs": {"w_travel": "low"}}, "env_kwargs.w_travel must be float, got 'low'"),
     ({"env_kwargs": {"w_travel": -0.2}}, "env_kwargs.w_travel = -0.2 is out of range; "
                                          "allowed: a finite number >= 0"),
     ({"env_kwargs": "dict(w_travel=float('nan'))"}, "only literals"),
     ({"env_kwargs": [0.2]}, "env_kwargs must be a dict, got [0.2]"),
+    ({"env_kwargs": {"estimator": "kalman"}}, "env_kwargs.estimator = 'kalman' is not a "
+                                              "registered estimator; allowed: ['paper_ica', "),
+    ({"env_kwargs": {"estimator": 3}}, "env_kwargs.estimator must be str, got 3"),
 ])
 def test_bad_recipe_entries_are_named(entry, message):
     with pytest.raises(ValueError) as exc:
@@ -143,3 +146,25 @@ def test_a_recipes_reward_weights_set_the_training_and_validation_envs_only():
     finally:
         venv.close()
         eval_env.close()
+
+
+def test_a_recipes_estimator_is_the_runs_in_training_and_in_evaluation():
+    """``env_kwargs: {estimator: ...}`` sets the estimator of the training envs and of the
+    run's configuration (which the trained agent and its evaluation read); a mode without an
+    estimated preview refuses it, naming it."""
+    kwargs = '{"env_kwargs": {"estimator": "wheel_eom_delay_hp"}}'
+    cfg = train.config_from_options({"hyperparams": "hyperparams/ppo_linear.yml", "n_envs": 2,
+                                     "observation": "estimated", "algo_kwargs": kwargs})
+    assert cfg["estimator"] == "wheel_eom_delay_hp"
+    venv, eval_env = train._build_envs({**cfg, "eval_episodes": 1}, train.recipe_of(cfg),
+                                       seed_offset=0)
+    try:
+        for env in (venv, eval_env):
+            assert env.unwrapped.venv.config.estimator == "wheel_eom_delay_hp"
+            assert env.unwrapped.venv.core.estimator.options["preview_hp"] == 0.1
+    finally:
+        venv.close()
+        eval_env.close()
+    with pytest.raises(ValueError, match="estimator='wheel_eom_delay_hp' runs only with"):
+        train.config_from_options({"hyperparams": "hyperparams/ppo_linear.yml", "n_envs": 2,
+                                   "observation": "blind", "algo_kwargs": kwargs})

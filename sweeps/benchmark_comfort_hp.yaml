@@ -1,0 +1,19 @@
+# The comfort recipe on the high-passed estimated preview (hyperparams/ppo_linear_comfort_hp.yml,
+# estimator wheel_eom_delay_hp), the realistic car x 5 training seeds, two at a time on two
+# cores (docs/training.md, "The estimated preview's slow error").
+# python -m agents.sweep sweeps/benchmark_comfort_hp.yaml --storage /abs/path/sweep-comfort-hp
+name: benchmark_comfort_hp
+timesteps: 5000000
+grid:
+  hyperparams: [hyperparams/ppo_linear_comfort_hp.yml]
+  seed: [0, 1, 2, 3, 4]
+train:
+  observation: estimated
+  vehicle: passenger_car_25ms
+  eval_freq: 500000
+  checkpoint_freq: 1000000
+  final_eval_episodes: 0
+  no_compare: true
+resources_per_trial: {cpu: 1}
+max_concurrent_trials: 2
+max_failures: 2
