@@ -59,9 +59,9 @@ def test_no_preview_zeroes_the_entries_and_keeps_the_rest():
 
 
 def test_the_high_passed_row_runs_the_default_estimator_with_preview_hp():
-    agent = TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-estimated-s0")
     from road_env.estimator import resolve_estimator
 
+    agent = TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-estimated-s0")
     hp = preview_swap.HighPassedPreview(agent)
     est = resolve_estimator(hp.estimator)(n_envs=2, sim_dt=1e-3, control_dt=0.01,
                                           params=road_env.VehicleParams(),
