@@ -219,7 +219,12 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
             raise ValueError(f"--vec-env {args.vec_env!r} is unknown; allowed: {list(VEC_ENVS)}")
         source, entry = _recipe_entry(args)
         recipe = parse_recipe(args.algo, entry, source=f"{Path(source).name}[{ENV_ID}]")
-        estimator = resolve_estimator(args.observation, recipe.env_kwargs.get("estimator"))
+        named = recipe.env_kwargs.get("estimator")
+        if named is not None and args.observation != "estimated":
+            raise ValueError(f"{Path(source).name}: env_kwargs.estimator = {named!r} runs only "
+                             f"with --observation estimated, got --observation "
+                             f"{args.observation!r}")
+        estimator = resolve_estimator(args.observation, named)
         roads = _roads(args, recipe)
         for name in ("eval_freq", "eval_episodes", "checkpoint_freq", "torch_threads"):
             value = getattr(args, name)

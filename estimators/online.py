@@ -264,9 +264,11 @@ class OnlineRoadEstimator:
         Corner [Hz] of a first-order high-pass through which every entry passes, each a
         difference from the reference (the front entry, front road now minus rear road now,
         and each preview entry, rear road ahead minus rear road now); the estimates
-        returned are the reference plus the filtered entries. It takes out the slow drift
-        that the double integrations carry into the entries while they settle (from rest,
-        for tens of seconds), which a policy turns into a static force. 0 turns it off.
+        returned are the reference plus the filtered entries, the front road now included
+        (so ``road_estimate[:, 0]``, and the env's ``info["road_estimate"]``, is then the
+        reference plus the filtered front entry). It attenuates the slow part of the
+        entries' error, sensor noise through the double integrations, and their own slow
+        content alike (docs/estimation.md). 0 turns it off.
 
     Attributes
     ----------
@@ -279,7 +281,8 @@ class OnlineRoadEstimator:
         Current body-relation coefficients (regressors dl1, dl2, rate1, rate2, u1, u2, seat
         acc, dl1^2, dl2^2, dl1^3, dl2^3; targets front and rear mount acceleration).
     road_estimate : ndarray, shape (n_envs, 2)
-        Latest front and rear road estimates [m].
+        Latest front and rear road estimates [m] (the front one through the entries'
+        high-pass when ``preview_hp`` > 0).
     """
 
     def __init__(

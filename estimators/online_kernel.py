@@ -601,11 +601,11 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                              ready)
             preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
             blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
-            if cfg.entry_hp > 0.0:
-                high_pass_entries(out, r, eh, i, cfg.entry_pole)
             for c in range(out.shape[1]):  # never hand out a non-finite value
                 if not math.isfinite(out[r, c]):
                     out[r, c] = 0.0
+            if cfg.entry_hp > 0.0:
+                high_pass_entries(out, r, eh, i, cfg.entry_pole)
             road_est[i, 0] = out[r, 0]
             road_est[i, 1] = out[r, 1]
     return 0

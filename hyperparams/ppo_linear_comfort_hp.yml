@@ -5,10 +5,9 @@
 #   python -m rl_zoo3.train --algo ppo --env road_env/HalfCar-v0 --gym-packages road_env \
 #       --conf-file hyperparams/ppo_linear_comfort_hp.yml --env-kwargs observation:"'estimated'"
 # Why: the estimated agents of the comfort recipe drive class-A roads worse than the tuned
-# added damper, by the suspension-travel term: they answer the slow (below 0.5 Hz) part of
-# the estimate's error, sensor noise through the double integrations, with a slowly varying
-# force; the high-pass takes that part out (docs/training.md, "The estimated preview's slow
-# error").
+# added damper, with more suspension travel than on the true preview; the estimate's error
+# has a slow part (sensor noise through the double integrations), whose slowest part the
+# high-pass attenuates (docs/training.md, "The estimated preview's slow error").
 road_env/HalfCar-v0:
   n_envs: 64
   n_timesteps: !!float 5e6

@@ -165,6 +165,8 @@ def test_a_recipes_estimator_is_the_runs_in_training_and_in_evaluation():
     finally:
         venv.close()
         eval_env.close()
-    with pytest.raises(ValueError, match="estimator='wheel_eom_delay_hp' runs only with"):
+    with pytest.raises(ValueError, match="env_kwargs.estimator = 'wheel_eom_delay_hp' runs only "
+                                         "with --observation estimated, got --observation "
+                                         "'blind'"):
         train.config_from_options({"hyperparams": "hyperparams/ppo_linear.yml", "n_envs": 2,
                                    "observation": "blind", "algo_kwargs": kwargs})

@@ -410,3 +410,21 @@ def test_the_preview_high_pass_is_a_first_order_filter_of_the_entries(passive):
     np.testing.assert_allclose(filtered[:, cols] - filtered[:, 2:3], want, rtol=0, atol=1e-12)
     assert np.abs(want - (plain[:, cols] - plain[:, 2:3])).max() > 1e-4  # it does filter
 
+
+
+def test_the_preview_high_pass_restarts_at_reset_and_survives_a_pickle(passive):
+    """The filter's state is per member: a reset member starts it again from rest, and a
+    pickled estimator continues it where it was."""
+    sens, force, _ = passive
+    idx, v = np.array([0]), np.array([25.0])
+    half = len(sens) // 2
+    fresh = run(make_est(preview_hp=0.3), sens[:half], force[:half], 25.0)
+    est = make_est(preview_hp=0.3)
+    run(est, sens[half:], force[half:], 25.0)
+    est.reset(idx)
+    np.testing.assert_array_equal(run(est, sens[:half], force[:half], 25.0), fresh)
+    copy = pickle.loads(pickle.dumps(est))
+    tail = [(est.update(idx, sens[k:k + 1], force[k:k + 1], v),
+             copy.update(idx, sens[k:k + 1], force[k:k + 1], v)) for k in range(half, half + 50)]
+    for a, b in tail:
+        np.testing.assert_array_equal(a, b)

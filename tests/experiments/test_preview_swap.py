@@ -71,7 +71,11 @@ def test_the_high_passed_row_runs_the_default_estimator_with_preview_hp():
         k: v for k, v in resolve_estimator("wheel_eom_delay")(
             n_envs=2, sim_dt=1e-3, control_dt=0.01, params=road_env.VehicleParams(),
             preview_steps=agent.preview_steps).options.items() if k != "preview_hp"}
-    assert hp.observation == "estimated" and hp.predict is not agent.predict
+    assert hp.observation == "estimated"
+    obs = np.random.default_rng(2).normal(scale=0.05, size=(3, agent.obs_dim))
+    start = np.ones(3, dtype=bool)
+    np.testing.assert_array_equal(hp.predict(obs, episode_start=start)[0],
+                                  agent.predict(obs, episode_start=start)[0])
     with pytest.raises(ValueError, match="HighPassedPreview takes an 'estimated' agent"):
         preview_swap.HighPassedPreview(
             TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-oracle-s0"))
