@@ -347,7 +347,7 @@ def high_pass_entries(out, r, eh, i, a):
     ``out[r, 0] - out[r, 2]``, the front entry, and ``out[r, 2 + m] - out[r, 2]``, the
     preview entries) through a first-order high-pass of pole ``a``, ``y_n = a (y_{n-1} + x_n -
     x_{n-1})``, written back as reference plus output. ``eh[i, m]`` holds entry m's last
-    input and output (0 for the front entry)."""
+    input and output (m = 0: the front entry)."""
     n_entries = out.shape[1] - 2
     for m in range(n_entries):
         c = 0 if m == 0 else 2 + m
@@ -404,7 +404,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
     zi (N, 2, n_sec, 2) instrument-band states; zr (N, 1, 2) the reference high-pass
     (``ref_sos``) of :func:`blend_reference`; ring (N, L, 2, 5) fit-band channels;
     iring (N, L, 2) instrument stencil input; ering (N, L) front-estimate history; cand
-    (N, 3, _N_PACK) the candidate-lag fits; dstate (N, 5) the delay state (``_D_*``
+    (N, 3, _N_PACK) the candidate-lag fits; dstate (N, 6) the delay state (``_D_*``
     columns); frows (N, 2) the rows with a non-zero force, forgotten as the body fit's rows
     (column 0), and their count at the body fit's last solve (column 1); eh (N, P + 1, 2)
     the entries' high-pass (:func:`high_pass_entries`): per entry (0 the front entry, m the

@@ -15,8 +15,8 @@ rear-preview entry and the front entry 0, the masks as the env gives them): if t
 drive better than with their estimate, the weights they learned on the estimated entries
 cost more than the entries bring; and with the estimator's entries high-passed
 (``"wheel_eom_delay_hp"``: ``preview_hp`` =
-:data:`estimators.online.HIGH_PASSED_PREVIEW_HZ`), which takes out the slow part of the
-estimate's error and of the entries alike.
+:data:`estimators.online.HIGH_PASSED_PREVIEW_HZ`), which attenuates the slowest part of
+the estimate's error and of the entries alike.
 
 ``python -m experiments.preview_swap --vehicle V [--family ppo_linear_comfort] [--episodes 5]
 [--seed 0] [--episode-seconds 10] --out DIR`` runs the shipped agents of
@@ -86,8 +86,8 @@ class NoPreview:
                              "NoPreview takes an 'estimated' agent")
         layout = observation_layout("estimated", agent.preview_steps, agent.actuation)
         self.entries = np.array([k for k, (name, *_) in enumerate(layout)
-                                 if name.startswith("rear_preview_")
-                                 and not name.startswith("rear_preview_valid_")
+                                 if (name.startswith("rear_preview_")
+                                     and not name.startswith("rear_preview_valid_"))
                                  or name == "front_road_now_minus_rear_road_now"])
         self.agent, self.observation, self.estimator = agent, agent.observation, agent.estimator
         self.actuation, self.name = agent.actuation, agent.name
