@@ -24,9 +24,6 @@ def test_the_agent_reads_the_oracle_observations_own_entries():
     got, _ = swapped.predict(obs, episode_start=start)
     want, _ = agent.predict(obs[:, :agent.obs_dim], episode_start=start)
     np.testing.assert_array_equal(got, want)
-    with pytest.raises(ValueError, match="TruePreview takes an 'estimated' agent"):
-        preview_swap.TruePreview(
-            TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-oracle-s0"))
 
 
 def test_no_preview_zeroes_the_entries_and_keeps_the_rest():
@@ -53,9 +50,17 @@ def test_no_preview_zeroes_the_entries_and_keeps_the_rest():
     want, _ = agent.predict(flat, episode_start=start)
     np.testing.assert_array_equal(got, want)
     assert np.abs(got - agent.predict(obs, episode_start=start)[0]).max() > 1e-3
-    with pytest.raises(ValueError, match="NoPreview takes an 'estimated' agent"):
-        preview_swap.NoPreview(
-            TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-blind-s0"))
+
+
+@pytest.mark.parametrize(("wrapper", "agent"), [
+    ("TruePreview", "ppo_linear_comfort-oracle-s0"),
+    ("NoPreview", "ppo_linear_comfort-blind-s0"),
+    ("HighPassedPreview", "ppo_linear_comfort-oracle-s0"),
+    ("HighPassedPreview", "ppo_linear_comfort_hp-estimated-s0"),  # not the default estimator
+])
+def test_the_wrappers_refuse_an_agent_they_do_not_fit(wrapper, agent):
+    with pytest.raises(ValueError, match=f"{wrapper} takes an 'estimated' agent"):
+        getattr(preview_swap, wrapper)(TrainedAgent(SHIPPED / "passenger_car_25ms" / agent))
 
 
 def test_the_high_passed_row_runs_the_default_estimator_with_preview_hp():
@@ -76,9 +81,6 @@ def test_the_high_passed_row_runs_the_default_estimator_with_preview_hp():
     start = np.ones(3, dtype=bool)
     np.testing.assert_array_equal(hp.predict(obs, episode_start=start)[0],
                                   agent.predict(obs, episode_start=start)[0])
-    with pytest.raises(ValueError, match="HighPassedPreview takes an 'estimated' agent"):
-        preview_swap.HighPassedPreview(
-            TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-oracle-s0"))
 
 
 def test_the_table_holds_every_group_of_the_family(tmp_path):
