@@ -365,7 +365,6 @@ class OnlineRoadEstimator:
             min_rows=float(max(1, min(steps["warmup"] - steps["track"],
                                       round(2.0 / (band[0] * dt))))),
             force_rows=float(force_data / dt), rear_blend=1.0 if rear_hp > 0.0 else 0.0,
-            entry_hp=1.0 if preview_hp > 0.0 else 0.0,
             entry_pole=math.exp(-2.0 * math.pi * preview_hp * dt)))
         self._bq = _sections(f_hp, dt)
         self._fit_sos = np.ascontiguousarray(butter(4, band, btype="band", fs=1 / dt,
@@ -612,8 +611,7 @@ class OnlineRoadEstimator:
 
 
 HIGH_PASSED_PREVIEW_HZ = 0.1
-"""``preview_hp`` of :func:`high_passed_preview` [Hz]: the corner of the policy features'
-leaky integrator (:data:`agents.features.TAU`, 1.6 s), a round value, not tuned."""
+"""``preview_hp`` of :func:`high_passed_preview` [Hz]: a round value, not tuned."""
 
 
 def high_passed_preview(**kwargs: Any) -> OnlineRoadEstimator:

@@ -54,8 +54,8 @@ class Settings(NamedTuple):
     min_rows: float  # rows the delay fit needs since its last restart
     force_rows: float  # forced rows the body fit needs before its model is used under force
     rear_blend: float  # 1: the rear-now reference takes the rear estimate's high band; 0: not
-    entry_hp: float  # 1: the entries pass the first-order high-pass of pole entry_pole; 0: not
-    entry_pole: float  # pole of that high-pass, exp(-2 pi preview_hp dt)
+    entry_pole: float  # pole of the entries' first-order high-pass, exp(-2 pi preview_hp dt);
+    # 1 when preview_hp is 0 (off)
 
 
 _read_settings = record_reader(Settings)
@@ -604,7 +604,7 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
             for c in range(out.shape[1]):  # never hand out a non-finite value
                 if not math.isfinite(out[r, c]):
                     out[r, c] = 0.0
-            if cfg.entry_hp > 0.0:
+            if cfg.entry_pole < 1.0:
                 high_pass_entries(out, r, eh, i, cfg.entry_pole)
             road_est[i, 0] = out[r, 0]
             road_est[i, 1] = out[r, 1]

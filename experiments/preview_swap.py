@@ -47,81 +47,84 @@ HIGH_PASSED = "wheel_eom_delay_hp"
 """The estimator of the high-passed row (:func:`estimators.online.high_passed_preview`)."""
 
 
-class TruePreview:
+class _EstimatedAgentView:
+    """An ``"estimated"`` agent driven with other preview inputs: ``observation`` and
+    ``estimator`` say what the evaluation runs; :meth:`_inputs` turns that observation into
+    the one the agent reads. Refuses an agent it does not fit (``ValueError``)."""
+
+    observation = "estimated"
+
+    def __init__(self, agent: Any) -> None:
+        if agent.observation != "estimated":
+            raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation; "
+                             f"{type(self).__name__} takes an 'estimated' agent")
+        self.agent, self.actuation, self.name = agent, agent.actuation, agent.name
+        self.estimator = agent.estimator
+
+    def _inputs(self, observation: np.ndarray) -> np.ndarray:
+        return observation
+
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        return self.agent.predict(self._inputs(observation), state=state,
+                                  episode_start=episode_start, deterministic=deterministic)
+
+
+class TruePreview(_EstimatedAgentView):
     """An ``"estimated"`` agent run on the ``"oracle"`` observation: its own entries taken
     from it, so the rear-preview entries it reads are the true road's."""
 
-    estimator = None
     observation = "oracle"
 
     def __init__(self, agent: Any) -> None:
         from road_env.observation import observation_layout
 
-        if agent.observation != "estimated":
-            raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation; "
-                             "TruePreview takes an 'estimated' agent")
+        super().__init__(agent)
+        self.estimator = None
         own = observation_layout("estimated", agent.preview_steps, agent.actuation)
         oracle = observation_layout("oracle", agent.preview_steps, agent.actuation)
         if [n for n, *_ in oracle[:len(own)]] != [n for n, *_ in own]:
             raise ValueError("the estimated observation is not the start of the oracle one")
-        self.agent, self.n = agent, len(own)
-        self.actuation, self.name = agent.actuation, agent.name
+        self.n = len(own)
 
-    def predict(self, observation: np.ndarray, state: Any = None,
-                episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        return self.agent.predict(np.asarray(observation)[..., :self.n], state=state,
-                                  episode_start=episode_start, deterministic=deterministic)
+    def _inputs(self, observation: np.ndarray) -> np.ndarray:
+        return np.asarray(observation)[..., :self.n]
 
 
-class NoPreview:
+class NoPreview(_EstimatedAgentView):
     """An ``"estimated"`` agent whose preview reads as a flat road: the rear-preview entries
     and the front entry of its observation set to 0 (the masks unchanged)."""
 
     def __init__(self, agent: Any) -> None:
         from road_env.observation import observation_layout
 
-        if agent.observation != "estimated":
-            raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation; "
-                             "NoPreview takes an 'estimated' agent")
+        super().__init__(agent)
         layout = observation_layout("estimated", agent.preview_steps, agent.actuation)
         self.entries = np.array([k for k, (name, *_) in enumerate(layout)
                                  if (name.startswith("rear_preview_")
                                      and not name.startswith("rear_preview_valid_"))
                                  or name == "front_road_now_minus_rear_road_now"])
-        self.agent, self.observation, self.estimator = agent, agent.observation, agent.estimator
-        self.actuation, self.name = agent.actuation, agent.name
 
-    def predict(self, observation: np.ndarray, state: Any = None,
-                episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+    def _inputs(self, observation: np.ndarray) -> np.ndarray:
         obs = np.array(observation, copy=True)
         obs[..., self.entries] = 0.0
-        return self.agent.predict(obs, state=state, episode_start=episode_start,
-                                  deterministic=deterministic)
+        return obs
 
 
-class HighPassedPreview:
+class HighPassedPreview(_EstimatedAgentView):
     """An ``"estimated"`` agent of the default estimator run with that estimator's entries
     high-passed (:data:`HIGH_PASSED`, its other options unchanged)."""
-
-    observation = "estimated"
-    estimator = HIGH_PASSED
 
     def __init__(self, agent: Any) -> None:
         from road_env.config import DEFAULT_ESTIMATOR
 
-        if agent.observation != "estimated" or agent.estimator != DEFAULT_ESTIMATOR:
-            raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation with "
-                             f"estimator {agent.estimator!r}; HighPassedPreview takes an "
-                             f"'estimated' agent of {DEFAULT_ESTIMATOR!r}")
-        self.agent, self.actuation, self.name = agent, agent.actuation, agent.name
-
-    def predict(self, observation: np.ndarray, state: Any = None,
-                episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        return self.agent.predict(observation, state=state, episode_start=episode_start,
-                                  deterministic=deterministic)
+        super().__init__(agent)
+        if agent.estimator != DEFAULT_ESTIMATOR:
+            raise ValueError(f"{agent.name!r} reads estimator {agent.estimator!r}; "
+                             f"HighPassedPreview takes an 'estimated' agent of "
+                             f"{DEFAULT_ESTIMATOR!r}")
+        self.estimator = HIGH_PASSED
 
 
 def _summary(results: Sequence[dict[str, Any]], classes: np.ndarray) -> dict[str, Any]:

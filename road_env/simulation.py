@@ -116,6 +116,8 @@ def consistent_acceleration(
     vs = as_rows(v, 5, len(xs))[0]
     hs = as_rows(h, 2, len(xs))[0]
     cmat, kmat = damping_matrix(params), stiffness_matrix(params)
+    # Row by row: each row's products are those of the one-row call, to the bit (a matrix
+    # product of all rows at once sums in another order).
     cv = np.array([cmat @ row for row in vs]).reshape(-1, 5)
     kx = np.array([kmat @ row for row in xs]).reshape(-1, 5)
     rhs = input_force(hs, u, params) - cv - kx - nonlinear_force(xs, hs, params)
