@@ -14,10 +14,10 @@ drive draws its road class, speed and event (the recipe's ``RandomRoadWrapper`` 
 ``--road-classes``, ``--speeds``, ``--events``, ``--episodes-per-drive``) on training road
 seeds; the EvalCallback scores the policy on fixed validation roads and keeps the best
 model; the seeds of both are disjoint from those of ``python -m agents.evaluate`` (see
-:mod:`agents.training`). A recipe's ``env_kwargs`` (the reward's weights and the
-estimator, :data:`agents.hyperparams.TRAINING_ENV_KEYS`) set the training and validation
-envs; the final evaluation, like ``agents.evaluate``, scores the environment's own reward,
-with the agent's estimator.
+:mod:`agents.training`). A recipe's ``env_kwargs`` (the reward's weights, the warm-up
+drive and the estimator, :data:`agents.hyperparams.TRAINING_ENV_KEYS`) set the training and
+validation envs; the final evaluation, like ``agents.evaluate``, scores the environment's
+own reward from its own start, with the agent's estimator.
 ``--out DIR`` receives:
 
 * ``model.zip``: the best model on the validation roads (``final_model.zip``: the last),
@@ -65,6 +65,7 @@ from agents.training import (
     resolve_estimator,
     train_seeds,
     validation_seeds,
+    vehicle_settings,
     write_json_atomic,
 )
 from road_env.config import ACTUATIONS
@@ -235,6 +236,8 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         seeds = train_seeds(args.seed, recipe.n_envs)
         if not args.episode_seconds > 0:
             raise ValueError(f"--episode-seconds must be positive, got {args.episode_seconds}")
+        if recipe.env_kwargs:
+            _check_env_settings(args, estimator, recipe, Path(source).name)
     except ValueError as exc:
         _fail(parser, str(exc))
     return {
@@ -249,6 +252,22 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         "env_kwargs": {"episode_seconds": args.episode_seconds, "actuation": args.actuation,
                        "params_distribution": "default" if args.randomise else None},
     }
+
+
+def _check_env_settings(args: argparse.Namespace, estimator: str | None, recipe: Recipe,
+                        source: str) -> None:
+    """The training env's settings with the recipe's ``env_kwargs``, checked together
+    before any run directory is made (a warm-up must be a whole number of control
+    steps): ValueError naming the file and the setting."""
+    from road_env.config import HalfCarConfig
+
+    settings = {**vehicle_settings(args.vehicle), "observation": args.observation,
+                "estimator": estimator, "episode_seconds": args.episode_seconds,
+                "actuation": args.actuation, **recipe.env_kwargs}
+    try:
+        HalfCarConfig(**settings)
+    except ValueError as exc:
+        raise ValueError(f"{source}: env_kwargs: {exc}") from None
 
 
 def builder_of(recipe: Recipe) -> Any:
@@ -398,7 +417,7 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
         VecNormalize,
     )
 
-    from agents.training import env_kwargs_for, vehicle_settings
+    from agents.training import env_kwargs_for
     from agents.vec_env import HalfCarVecEnv, VecMountVelocity, VecRoadScaledReward
 
     extra = dict(cfg["env_kwargs"])
@@ -525,7 +544,6 @@ def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
         resolve_controllers,
         write_results,
     )
-    from agents.training import vehicle_settings
 
     vehicle = cfg.get("vehicle", "paper")
     env = {k: v for k, v in cfg["env_kwargs"].items()  # the run's actuation and vehicles

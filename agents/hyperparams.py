@@ -18,9 +18,9 @@ settings, as rl-zoo3 writes them::
       gamma: 0.995
       ...
 
-``env_kwargs`` (rl-zoo3 passes them to ``gym.make``) may set only the reward's weights
-and the road estimator of the estimated preview (:data:`TRAINING_ENV_KEYS`): training
-choices, as the wrappers are.
+``env_kwargs`` (rl-zoo3 passes them to ``gym.make``) may set only the reward's weights,
+the warm-up drive and the road estimator of the estimated preview
+(:data:`TRAINING_ENV_KEYS`): training choices, as the wrappers are.
 
 ``python -m rl_zoo3.train --algo ppo --env road_env/HalfCar-v0 --gym-packages road_env
 --conf-file hyperparams/ppo.yml`` reads the same file. :func:`load_recipe` checks every
@@ -59,13 +59,17 @@ _POLICY_KEYS = {"net_arch": (list, dict), "log_std_init": float, "squash_output"
                 "ortho_init": bool, "use_expln": bool, "full_std": bool,
                 "activation_fn": type, "n_critics": int, "share_features_extractor": bool}
 TRAINING_ENV_KEYS = {"w_comfort": float, "w_travel": float, "w_tyre_load": float,
-                     "w_actuator": float, "termination_penalty": float, "estimator": str}
-"""The ``env_kwargs`` a recipe may set: the reward's weights of the training and validation
-envs (:class:`road_env.config.HalfCarConfig`) and ``estimator``, a registered road estimator
+                     "w_actuator": float, "termination_penalty": float,
+                     "warmup_seconds": float, "estimator": str}
+"""The ``env_kwargs`` a recipe may set: of the training and validation envs
+(:class:`road_env.config.HalfCarConfig`), the reward's weights and ``warmup_seconds``, the
+passive drive before each drive's first episode (0: every drive starts from rest, so
+that the agent also meets the estimated preview before the estimator is ready); and
+``estimator``, a registered road estimator
 (:func:`road_env.estimator.available_estimators`) of the estimated preview, which the
 agent then reads in training and in evaluation alike. The vehicle, the observation and the
 episode come from train.py's options; evaluation always scores the environment's own
-reward."""
+reward, from its own start (:class:`agents.evaluate.Protocol`)."""
 _ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU")
 # (low, high, low_open, high_open) per algorithm argument
 _RANGES: dict[str, tuple[float, float, bool, bool]] = {

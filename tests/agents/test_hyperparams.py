@@ -18,6 +18,8 @@ ROOT = Path(train.__file__).resolve().parent
                                        ("ppo", "ppo_linear_10m"), ("ppo", "ppo_linear_comfort"),
                                        ("ppo", "ppo_linear_comfort_halflr"),
                                        ("ppo", "ppo_linear_comfort_halflr_10m"),
+                                       ("ppo", "ppo_linear_comfort_hp"),
+                                       ("ppo", "ppo_linear_comfort_from_rest"),
                                        ("sac", "sac"), ("td3", "td3")])
 def test_shipped_recipes_parse_and_build_their_model(algo, name):
     recipe = load_recipe(ROOT / "hyperparams" / f"{name}.yml", algo)
@@ -52,6 +54,12 @@ def test_the_10m_half_learning_rate_recipe_differs_only_in_its_budget():
     assert longer == half
 
 
+def test_the_from_rest_recipe_is_the_comfort_recipe_without_the_warm_up():
+    recipe, rest = _entry("ppo_linear_comfort"), _entry("ppo_linear_comfort_from_rest")
+    assert rest["env_kwargs"].pop("warmup_seconds") == 0.0
+    assert rest == recipe
+
+
 @pytest.mark.parametrize("entry, message", [
     ({"n_stepz": 5}, "ppo.yml[road_env/HalfCar-v0]: n_stepz: unknown key for ppo; allowed:"),
     ({"n_steps": "many"}, "n_steps must be int, got 'many'"),
@@ -73,6 +81,8 @@ def test_the_10m_half_learning_rate_recipe_differs_only_in_its_budget():
     ({"env_kwargs": {"w_travel": "low"}}, "env_kwargs.w_travel must be float, got 'low'"),
     ({"env_kwargs": {"w_travel": -0.2}}, "env_kwargs.w_travel = -0.2 is out of range; "
                                          "allowed: a finite number >= 0"),
+    ({"env_kwargs": {"warmup_seconds": -10.0}}, "env_kwargs.warmup_seconds = -10.0 is out "
+                                                "of range; allowed: a finite number >= 0"),
     ({"env_kwargs": "dict(w_travel=float('nan'))"}, "only literals"),
     ({"env_kwargs": [0.2]}, "env_kwargs must be a dict, got [0.2]"),
     ({"env_kwargs": {"estimator": "kalman"}}, "env_kwargs.estimator = 'kalman' is not a "
@@ -106,6 +116,12 @@ def test_train_rejects_a_bad_recipe_before_any_run(tmp_path, capsys):
     with pytest.raises(SystemExit):
         train.main(["--algo-kwargs", '{"clip_range": "wide"}', "--out", str(tmp_path / "r")])
     assert "clip_range must be float, got 'wide'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        train.main(["--algo-kwargs", '{"env_kwargs": {"warmup_seconds": 0.005}}',
+                    "--out", str(tmp_path / "r")])
+    assert ("env_kwargs: warmup_seconds must be a whole multiple of control_dt, got "
+            "warmup_seconds=0.005" in capsys.readouterr().err)
+    assert not (tmp_path / "r").exists()
     (tmp_path / "other.yml").write_text("CartPole-v1:\n  n_envs: 1\n")
     with pytest.raises(SystemExit):
         train.main(["--hyperparams", str(tmp_path / "other.yml"), "--out", str(tmp_path / "r")])
@@ -143,6 +159,32 @@ def test_a_recipes_reward_weights_set_the_training_and_validation_envs_only():
         assert venv.unwrapped.venv.config.w_travel == 0.2
         assert eval_env.unwrapped.venv.config.w_travel == 0.2
         assert venv.unwrapped.venv.config.w_comfort == 1.0
+    finally:
+        venv.close()
+        eval_env.close()
+
+
+def test_a_recipes_warm_up_sets_the_training_and_validation_envs_only():
+    """``env_kwargs: {warmup_seconds: 0}`` starts every drive of both envs train.py builds
+    from rest; the run's configuration (which its evaluation reads) does not carry it."""
+    cfg = train.config_from_options({"hyperparams": "hyperparams/ppo_linear_comfort_from_rest.yml",
+                                     "n_envs": 2, "observation": "estimated"})
+    recipe = train.recipe_of(cfg)
+    assert recipe.env_kwargs == {"w_travel": 0.1, "warmup_seconds": 0.0}
+    assert "warmup_seconds" not in cfg["env_kwargs"]
+    venv, eval_env = train._build_envs({**cfg, "eval_episodes": 1}, recipe, seed_offset=0)
+    try:
+        for env in (venv, eval_env):
+            assert env.unwrapped.venv.config.warmup_seconds == 0.0
+    finally:
+        venv.close()
+        eval_env.close()
+    registered = train.config_from_options({"hyperparams": "hyperparams/ppo_linear_comfort.yml",
+                                            "n_envs": 2, "observation": "estimated"})
+    venv, eval_env = train._build_envs({**registered, "eval_episodes": 1},
+                                       train.recipe_of(registered), seed_offset=0)
+    try:
+        assert venv.unwrapped.venv.config.warmup_seconds == 10.0
     finally:
         venv.close()
         eval_env.close()
