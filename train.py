@@ -60,6 +60,7 @@ from agents.training import (
     VEHICLES,
     RoadDraws,
     check_episodes_per_drive,
+    env_kwargs_for,
     library_versions,
     make_env,
     resolve_estimator,
@@ -68,7 +69,7 @@ from agents.training import (
     vehicle_settings,
     write_json_atomic,
 )
-from road_env.config import ACTUATIONS
+from road_env.config import ACTUATIONS, REGISTERED_KWARGS, HalfCarConfig
 
 ROOT = Path(__file__).resolve().parent
 RECIPES = ROOT / "hyperparams"
@@ -236,11 +237,9 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         seeds = train_seeds(args.seed, recipe.n_envs)
         if not args.episode_seconds > 0:
             raise ValueError(f"--episode-seconds must be positive, got {args.episode_seconds}")
-        if recipe.env_kwargs:
-            _check_env_settings(args, estimator, recipe, Path(source).name)
     except ValueError as exc:
         _fail(parser, str(exc))
-    return {
+    cfg = {
         "algo": args.algo, "observation": args.observation, "estimator": estimator,
         "vehicle": args.vehicle,
         "roads": roads, "hyperparams_file": source, "hyperparams": entry,
@@ -252,22 +251,36 @@ def validate(args: argparse.Namespace, parser: argparse.ArgumentParser | None
         "env_kwargs": {"episode_seconds": args.episode_seconds, "actuation": args.actuation,
                        "params_distribution": "default" if args.randomise else None},
     }
+    try:
+        _check_env_settings(cfg, recipe, Path(source).name)
+    except ValueError as exc:
+        _fail(parser, str(exc))
+    return cfg
 
 
-def _check_env_settings(args: argparse.Namespace, estimator: str | None, recipe: Recipe,
-                        source: str) -> None:
-    """The training env's settings with the recipe's ``env_kwargs``, checked together
-    before any run directory is made (a warm-up must be a whole number of control
-    steps): ValueError naming the file and the setting."""
-    from road_env.config import HalfCarConfig
+def training_env_kwargs(cfg: dict[str, Any], recipe: Recipe) -> dict[str, Any]:
+    """``gym.make`` keyword arguments of a run's training and validation envs: the vehicle's
+    settings, the run's ``env_kwargs`` and estimator, then the recipe's ``env_kwargs``."""
+    extra = dict(cfg["env_kwargs"])
+    if cfg.get("estimator") is not None:
+        extra.setdefault("estimator", cfg["estimator"])
+    return env_kwargs_for(cfg["observation"],
+                          **{**vehicle_settings(cfg.get("vehicle", "paper")), **extra,
+                             **recipe.env_kwargs})
 
-    settings = {**vehicle_settings(args.vehicle), "observation": args.observation,
-                "estimator": estimator, "episode_seconds": args.episode_seconds,
-                "actuation": args.actuation, **recipe.env_kwargs}
+
+def _check_env_settings(cfg: dict[str, Any], recipe: Recipe, source: str) -> None:
+    """The training env's configuration (the registered id's with
+    :func:`training_env_kwargs`), checked whole before any run directory is made (for
+    example, a warm-up or an episode that is not a whole number of control steps):
+    ValueError naming the setting, and the recipe file when the recipe sets it."""
+    settings = {**REGISTERED_KWARGS, **training_env_kwargs(cfg, recipe)}
     try:
         HalfCarConfig(**settings)
     except ValueError as exc:
-        raise ValueError(f"{source}: env_kwargs: {exc}") from None
+        if any(k in str(exc) for k in recipe.env_kwargs):
+            raise ValueError(f"{source}: env_kwargs: {exc}") from None
+        raise
 
 
 def builder_of(recipe: Recipe) -> Any:
@@ -417,17 +430,12 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
         VecNormalize,
     )
 
-    from agents.training import env_kwargs_for
     from agents.vec_env import HalfCarVecEnv, VecMountVelocity, VecRoadScaledReward
 
-    extra = dict(cfg["env_kwargs"])
-    if cfg.get("estimator") is not None:
-        extra.setdefault("estimator", cfg["estimator"])
-    # The recipe's env_kwargs (reward weights, estimator) set the training and validation
-    # envs; the estimator is also the run's configuration's, which evaluation reads.
-    env_kwargs = env_kwargs_for(cfg["observation"],
-                                **{**vehicle_settings(cfg.get("vehicle", "paper")), **extra,
-                                   **recipe.env_kwargs})
+    # The recipe's env_kwargs (reward weights, warm-up, estimator) set the training and
+    # validation envs; the estimator is also the run's configuration's, which evaluation
+    # reads.
+    env_kwargs = training_env_kwargs(cfg, recipe)
     n = cfg["n_envs"]
     seeds = train_seeds(cfg["seed"] + seed_offset, n)
     roads = dict(cfg["roads"])

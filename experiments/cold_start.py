@@ -27,16 +27,20 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from experiments._cli import add_protocol_arguments, check_protocol_arguments, command_line
 from experiments._io import write_report
+
+if TYPE_CHECKING:
+    from agents.evaluate import Protocol
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "agents" / "shipped"
@@ -64,7 +68,7 @@ def ready_flags(obs: np.ndarray, flags: np.ndarray, n_valid: np.ndarray) -> np.n
     return out
 
 
-def drive(agent: Any, protocol: Any, with_ready_flags: bool = False) -> dict[str, Any]:
+def drive(agent: Any, protocol: Protocol, with_ready_flags: bool = False) -> dict[str, Any]:
     """``agent`` over every episode of ``protocol`` as one batch from the protocol's start;
     ``with_ready_flags`` feeds it :func:`ready_flags` of the observation. Returns
     ``force_rms`` (n_windows,), the actuator force RMS per window over both actuators and
@@ -75,6 +79,13 @@ def drive(agent: Any, protocol: Any, with_ready_flags: bool = False) -> dict[str
     from road_env.config import HalfCarConfig
     from road_env.core import HalfCarCore
 
+    if with_ready_flags and agent.observation != "estimated":
+        raise ValueError(f"with_ready_flags rewrites the estimated preview's flags; "
+                         f"{agent.name!r} has the {agent.observation!r} observation")
+    actuation = protocol.env_kwargs.get("actuation", "active")
+    if agent.actuation != actuation:
+        raise ValueError(f"{agent.name!r} commands the {agent.actuation!r} actuation; the "
+                         f"protocol's is {actuation!r}")
     seeds, options, _ = protocol.members()
     n = len(seeds)
     kwargs = {**protocol.env_kwargs, **protocol.measurement(),
@@ -91,11 +102,15 @@ def drive(agent: Any, protocol: Any, with_ready_flags: bool = False) -> dict[str
     burn = round(protocol.burn_in_seconds / cfg.control_dt)
     force = np.zeros((steps, n, 2))
     scored = np.zeros(n)
+    if hasattr(agent, "reset"):
+        agent.reset()
+    start = np.ones(n, dtype=bool)
     for t in range(steps):
         obs = core.obs.copy()
         if flags is not None:
             obs = ready_flags(obs, flags, core.n_valid)
-        action, _ = agent.predict(obs, deterministic=True)
+        action, _ = agent.predict(obs, episode_start=start, deterministic=True)
+        start = np.zeros(n, dtype=bool)
         action = np.ascontiguousarray(np.asarray(action, dtype=np.float64).reshape(n, 2))
         reward = core.step(action, core.all_active)
         if np.any(core.status != 0):
@@ -107,7 +122,8 @@ def drive(agent: Any, protocol: Any, with_ready_flags: bool = False) -> dict[str
     w = round(WINDOW_SECONDS / cfg.control_dt)
     rms = np.array([math.sqrt(float(np.mean(force[k:k + w] ** 2)))
                     for k in range(0, steps, w)])
-    return {"force_rms": rms, "return": float(np.mean(scored))}
+    return {"force_rms": rms, "return": float(np.mean(scored)),
+            "seconds": steps * cfg.control_dt}
 
 
 def run(vehicle: str, family: str, classes: Sequence[str], speed: float, episodes: int,
@@ -143,6 +159,7 @@ def run(vehicle: str, family: str, classes: Sequence[str], speed: float, episode
             force = np.array([r["force_rms"] for r in runs])
             rows.append({"name": f"{family}-{mode}", "class": road_class, "start": start,
                          "runs": len(dirs), "warmup_seconds": warmup,
+                         "seconds": runs[0]["seconds"],
                          "force_rms": force.mean(axis=0).tolist(),
                          "force_rms_max": force.max(axis=0).tolist(),
                          "return": float(np.mean([r["return"] for r in runs]))})
@@ -155,8 +172,9 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
     from agents.report import three_digits
 
     n = len(rows[0]["force_rms"])
+    end = rows[0]["seconds"]
     head = ("| class | agents | start | runs | " + " | ".join(
-        f"{k * WINDOW_SECONDS:g}-{(k + 1) * WINDOW_SECONDS:g} s" for k in range(n))
+        f"{k * WINDOW_SECONDS:g}-{min((k + 1) * WINDOW_SECONDS, end):g} s" for k in range(n))
         + " | return, scored window |")
     lines = [head, "|---|---|---|---|" + "---|" * (n + 1)]
     for r in rows:
@@ -192,7 +210,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (math.isfinite(args.speed) and args.speed > 0):
         parser.error(f"--speed must be a finite number > 0, got {args.speed}")
     if not (math.isfinite(args.burn_in_seconds) and args.burn_in_seconds >= 0):
-        parser.error(f"--burn-in-seconds must be >= 0, got {args.burn_in_seconds}")
+        parser.error(f"--burn-in-seconds must be a finite number >= 0, got "
+                     f"{args.burn_in_seconds}")
+    if not re.fullmatch(r"[A-Za-z0-9_]+", args.family):
+        parser.error(f"--family must be a recipe's name (letters, digits and _), got "
+                     f"{args.family!r}")
     if not list((SHIPPED / args.vehicle).glob(f"{args.family}-estimated-s*")):
         parser.error(f"--family {args.family!r}: no shipped {args.family}-estimated-s* "
                      f"agents for {args.vehicle}")

@@ -122,6 +122,11 @@ def test_train_rejects_a_bad_recipe_before_any_run(tmp_path, capsys):
     assert ("env_kwargs: warmup_seconds must be a whole multiple of control_dt, got "
             "warmup_seconds=0.005" in capsys.readouterr().err)
     assert not (tmp_path / "r").exists()
+    with pytest.raises(SystemExit):  # a command-line setting is not blamed on the recipe
+        train.main(["--episode-seconds", "10.005", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert "error: episode_seconds must be a whole multiple of control_dt" in err
+    assert not (tmp_path / "r").exists()
     (tmp_path / "other.yml").write_text("CartPole-v1:\n  n_envs: 1\n")
     with pytest.raises(SystemExit):
         train.main(["--hyperparams", str(tmp_path / "other.yml"), "--out", str(tmp_path / "r")])
@@ -184,7 +189,8 @@ def test_a_recipes_warm_up_sets_the_training_and_validation_envs_only():
     venv, eval_env = train._build_envs({**registered, "eval_episodes": 1},
                                        train.recipe_of(registered), seed_offset=0)
     try:
-        assert venv.unwrapped.venv.config.warmup_seconds == 10.0
+        for env in (venv, eval_env):
+            assert env.unwrapped.venv.config.warmup_seconds == 10.0
     finally:
         venv.close()
         eval_env.close()

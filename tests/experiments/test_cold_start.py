@@ -12,10 +12,14 @@ from experiments import cold_start
 from road_env.observation import observation_layout
 
 
-def test_the_flag_columns_are_the_layouts_validity_flags():
+def test_the_flag_columns_are_where_the_estimate_writes_its_flags():
+    """write_estimate puts flag m at N_BLIND + preview_steps + m."""
+    from road_env.observation import N_BLIND
+
+    np.testing.assert_array_equal(cold_start.flag_columns(10, "active"),
+                                  N_BLIND + 10 + np.arange(10))
     names = [n for n, *_ in observation_layout("estimated", 10)]
-    assert [names[k] for k in cold_start.flag_columns(10, "active")] == [
-        f"rear_preview_valid_{i}" for i in range(1, 11)]
+    assert names[N_BLIND + 10] == "rear_preview_valid_1"
 
 
 def test_ready_flags_are_the_ones_the_ready_estimator_sets():
@@ -49,15 +53,45 @@ def test_the_table_holds_every_start(tmp_path):
         ("ppo_linear_comfort-estimated", "from rest, validity flags as when ready"),
         ("ppo_linear_comfort-estimated", "after the 10 s warm-up"),
         ("ppo_linear_comfort-blind", "from rest")]
-    assert all(r["runs"] == 5 and len(r["force_rms"]) == 2 and r["return"] < 0 for r in rows)
-    # Before the estimator is ready the observed input is not the one of training.
+    assert all(r["runs"] == 5 and len(r["force_rms"]) == 2 for r in rows)
+    # Before the estimator is ready the observed input is not the one of training; after
+    # the warm-up the estimator is ready from the start.
     assert rows[0]["force_rms"][0] > 2 * rows[1]["force_rms"][0]
-    assert "| A | ppo_linear_comfort-blind | from rest | 5 |" in (out / "results.md").read_text()
+    assert rows[0]["force_rms"][0] > 2 * rows[2]["force_rms"][0]
+    text = (out / "results.md").read_text()
+    assert "| A | ppo_linear_comfort-blind | from rest | 5 |" in text
+    assert "| 0-5 s | 5-10 s |" in text
 
 
-@pytest.mark.parametrize("argv", [["--episodes", "0"], ["--classes", "Z"], ["--speed", "0"],
-                                  ["--family", "no_such_recipe"], ["--burn-in-seconds", "-1"]])
-def test_bad_arguments_are_refused(argv, tmp_path):
+def test_the_scored_return_is_the_evaluations():
+    """drive's return over the scored window is agents.evaluate.rollout's, same protocol."""
+    from agents.evaluate import Protocol, rollout
+    from agents.training import TrainedAgent
+
+    agent = TrainedAgent(cold_start.SHIPPED / "passenger_car_25ms"
+                         / "ppo_linear_comfort-estimated-s0")
+    protocol = Protocol(classes=("A", "C"), speeds=(20.0,), events=("none",), episodes=1,
+                        burn_in_seconds=3.0, episode_seconds=2.0, roads="training",
+                        env_kwargs=vehicle_settings("passenger_car_25ms"),
+                        vehicle="passenger_car_25ms")
+    got = cold_start.drive(agent, protocol)
+    want = rollout(agent, protocol, keep_traces=False)["metrics"]["return"]
+    assert got["return"] == pytest.approx(float(np.mean(want)), rel=1e-12)
+    assert len(got["force_rms"]) == 1 and got["seconds"] == pytest.approx(5.0)
+    with pytest.raises(ValueError, match="has the 'blind' observation"):
+        cold_start.drive(TrainedAgent(cold_start.SHIPPED / "passenger_car_25ms"
+                                      / "ppo_linear_comfort-blind-s0"), protocol, True)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--episodes", "0"], "--episodes must be >= 1 (got 0)"),
+    (["--classes", "Z"], "road class 'Z' is not an ISO 8608 class"),
+    (["--speed", "0"], "--speed must be a finite number > 0, got 0.0"),
+    (["--family", "no_such_recipe"], "--family 'no_such_recipe': no shipped"),
+    (["--family", "ppo_linear_comfort*"], "--family must be a recipe's name"),
+    (["--burn-in-seconds", "-1"], "--burn-in-seconds must be a finite number >= 0, got -1.0")])
+def test_bad_arguments_are_refused(argv, message, tmp_path, capsys):
     with pytest.raises(SystemExit):
         cold_start.main([*argv, "--out", str(tmp_path / "x")])
+    assert message in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
