@@ -169,28 +169,21 @@ def test_a_recipes_reward_weights_set_the_training_and_validation_envs_only():
         eval_env.close()
 
 
-def test_a_recipes_warm_up_sets_the_training_and_validation_envs_only():
+@pytest.mark.parametrize("name, warmup", [("ppo_linear_comfort_from_rest", 0.0),
+                                          ("ppo_linear_comfort", 10.0)])
+def test_a_recipes_warm_up_sets_the_training_and_validation_envs_only(name, warmup):
     """``env_kwargs: {warmup_seconds: 0}`` starts every drive of both envs train.py builds
-    from rest; the run's configuration (which its evaluation reads) does not carry it."""
-    cfg = train.config_from_options({"hyperparams": "hyperparams/ppo_linear_comfort_from_rest.yml",
-                                     "n_envs": 2, "observation": "estimated"})
+    from rest (a recipe without it keeps the registered warm-up); the run's configuration
+    (which its evaluation reads) does not carry it."""
+    cfg = train.config_from_options({"hyperparams": f"hyperparams/{name}.yml", "n_envs": 2,
+                                     "observation": "estimated"})
     recipe = train.recipe_of(cfg)
-    assert recipe.env_kwargs == {"w_travel": 0.1, "warmup_seconds": 0.0}
+    assert recipe.env_kwargs.get("warmup_seconds", 10.0) == warmup
     assert "warmup_seconds" not in cfg["env_kwargs"]
     venv, eval_env = train._build_envs({**cfg, "eval_episodes": 1}, recipe, seed_offset=0)
     try:
         for env in (venv, eval_env):
-            assert env.unwrapped.venv.config.warmup_seconds == 0.0
-    finally:
-        venv.close()
-        eval_env.close()
-    registered = train.config_from_options({"hyperparams": "hyperparams/ppo_linear_comfort.yml",
-                                            "n_envs": 2, "observation": "estimated"})
-    venv, eval_env = train._build_envs({**registered, "eval_episodes": 1},
-                                       train.recipe_of(registered), seed_offset=0)
-    try:
-        for env in (venv, eval_env):
-            assert env.unwrapped.venv.config.warmup_seconds == 10.0
+            assert env.unwrapped.venv.config.warmup_seconds == warmup
     finally:
         venv.close()
         eval_env.close()
