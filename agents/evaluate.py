@@ -190,6 +190,44 @@ class Protocol:
         return seeds, options, cell_idx
 
 
+def protocol_core(policy: Any, protocol: Protocol, observation: str | None = None
+                  ) -> tuple[Any, list[int]]:
+    """The batch of every episode of ``protocol`` for ``policy``, reset at its start: a
+    :class:`road_env.core.HalfCarCore` of the policy's observation, estimator and the
+    protocol's settings, and each member's cell index. ValueError if ``observation`` is
+    given and is not the policy's, if the policy commands another actuation, or if the
+    protocol's ``env_kwargs`` set the warm-up."""
+    from gymnasium.utils import seeding
+
+    from road_env.config import HalfCarConfig
+    from road_env.core import HalfCarCore
+
+    mode = policy.observation
+    if observation is not None and observation != mode:
+        raise ValueError(
+            f"{getattr(policy, 'name', policy)!r} was made for the {mode!r} observation; it "
+            f"cannot be evaluated with {observation!r}")
+    actuation = protocol.env_kwargs.get("actuation", "active")
+    if getattr(policy, "actuation", actuation) != actuation:
+        raise ValueError(
+            f"{getattr(policy, 'name', policy)!r} commands the {policy.actuation!r} actuation; "
+            f"it cannot be evaluated with actuation={actuation!r}")
+    seeds, options, cell_idx = protocol.members()
+    kwargs = {**protocol.env_kwargs, **protocol.measurement()}
+    if "warmup_seconds" in kwargs:
+        raise ValueError("set the protocol's warm-up by Protocol.warmup_seconds, not "
+                         f"env_kwargs (got warmup_seconds={kwargs['warmup_seconds']!r})")
+    kwargs["warmup_seconds"] = protocol.warmup_seconds
+    cfg = HalfCarConfig(observation=mode, estimator=getattr(policy, "estimator", None),
+                        episode_seconds=protocol.burn_in_seconds + protocol.episode_seconds,
+                        **kwargs)
+    core = HalfCarCore(cfg, len(seeds))
+    rngs = [seeding.np_random(s)[0] for s in seeds]
+    settings = [core.check_options(o) for o in options]
+    core.reset(list(range(len(seeds))), rngs, settings)
+    return core, cell_idx
+
+
 def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
             keep_traces: bool = True) -> dict[str, Any]:
     """Run ``policy`` on every episode of ``protocol`` as one batch; per-episode metrics.
@@ -210,37 +248,12 @@ def rollout(policy: Any, protocol: Protocol, observation: str | None = None,
         ``metrics`` {name: (n_episodes,)}, ``cell`` (n_episodes,), ``seat_acc`` traces,
         ``dt``, ``observation`` (the mode), ``estimator`` (the one that ran, or None).
     """
-    from gymnasium.utils import seeding
     from scipy.signal import resample_poly
 
     from road_env.comfort import iso2631
-    from road_env.config import HalfCarConfig
-    from road_env.core import HalfCarCore
 
-    mode = policy.observation
-    if observation is not None and observation != mode:
-        raise ValueError(
-            f"{getattr(policy, 'name', policy)!r} was made for the {mode!r} observation; it "
-            f"cannot be evaluated with {observation!r}")
-    actuation = protocol.env_kwargs.get("actuation", "active")
-    if getattr(policy, "actuation", actuation) != actuation:
-        raise ValueError(
-            f"{getattr(policy, 'name', policy)!r} commands the {policy.actuation!r} actuation; "
-            f"it cannot be evaluated with actuation={actuation!r}")
-    seeds, options, cell_idx = protocol.members()
-    n = len(seeds)
-    kwargs = {**protocol.env_kwargs, **protocol.measurement()}
-    if "warmup_seconds" in kwargs:
-        raise ValueError("set the protocol's warm-up by Protocol.warmup_seconds, not "
-                         f"env_kwargs (got warmup_seconds={kwargs['warmup_seconds']!r})")
-    kwargs["warmup_seconds"] = protocol.warmup_seconds
-    cfg = HalfCarConfig(observation=mode, estimator=getattr(policy, "estimator", None),
-                        episode_seconds=protocol.burn_in_seconds + protocol.episode_seconds,
-                        **kwargs)
-    core = HalfCarCore(cfg, n)
-    rngs = [seeding.np_random(s)[0] for s in seeds]
-    settings = [core.check_options(o) for o in options]
-    core.reset(list(range(n)), rngs, settings)
+    core, cell_idx = protocol_core(policy, protocol, observation)
+    mode, cfg, n = policy.observation, core.config, core.n
     steps = core.n_steps
     # The true state at each control step, read through the core's accessors.
     rec_x = np.zeros((steps, n, N_DOF))

@@ -74,28 +74,13 @@ def drive(agent: Any, protocol: Protocol, with_ready_flags: bool = False) -> dic
     ``force_rms`` (n_windows,), the actuator force RMS per window over both actuators and
     every episode, and ``return``, the mean over the episodes of the return over the
     scored window (after ``protocol.burn_in_seconds``)."""
-    from gymnasium.utils import seeding
-
-    from road_env.config import HalfCarConfig
-    from road_env.core import HalfCarCore
+    from agents.evaluate import protocol_core
 
     if with_ready_flags and agent.observation != "estimated":
         raise ValueError(f"with_ready_flags rewrites the estimated preview's flags; "
                          f"{agent.name!r} has the {agent.observation!r} observation")
-    actuation = protocol.env_kwargs.get("actuation", "active")
-    if agent.actuation != actuation:
-        raise ValueError(f"{agent.name!r} commands the {agent.actuation!r} actuation; the "
-                         f"protocol's is {actuation!r}")
-    seeds, options, _ = protocol.members()
-    n = len(seeds)
-    kwargs = {**protocol.env_kwargs, **protocol.measurement(),
-              "warmup_seconds": protocol.warmup_seconds}
-    cfg = HalfCarConfig(observation=agent.observation, estimator=agent.estimator,
-                        episode_seconds=protocol.burn_in_seconds + protocol.episode_seconds,
-                        **kwargs)
-    core = HalfCarCore(cfg, n)
-    core.reset(list(range(n)), [seeding.np_random(s)[0] for s in seeds],
-               [core.check_options(o) for o in options])
+    core, _ = protocol_core(agent, protocol)
+    cfg, n = core.config, core.n
     flags = (flag_columns(agent.preview_steps, agent.actuation) if with_ready_flags
              else None)
     steps = core.n_steps
