@@ -48,6 +48,7 @@ from typing import Any
 from agents.hyperparams import (
     ENV_ID,
     FEATURES_WRAPPER,
+    FLAGS_WRAPPER,
     ROADS_WRAPPER,
     SCALED_REWARD_WRAPPER,
     Recipe,
@@ -430,7 +431,12 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
         VecNormalize,
     )
 
-    from agents.vec_env import HalfCarVecEnv, VecMountVelocity, VecRoadScaledReward
+    from agents.vec_env import (
+        HalfCarVecEnv,
+        VecDropValidityFlags,
+        VecMountVelocity,
+        VecRoadScaledReward,
+    )
 
     # The recipe's env_kwargs (reward weights, warm-up, estimator) set the training and
     # validation envs; the estimator is also the run's configuration's, which evaluation
@@ -443,6 +449,7 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
     draws = RoadDraws.parse(**roads)
     scaled = recipe.wrapper_kwargs(SCALED_REWARD_WRAPPER) is not None
     features = recipe.wrapper_kwargs(FEATURES_WRAPPER) is not None
+    no_flags = recipe.wrapper_kwargs(FLAGS_WRAPPER) is not None
     batched = cfg.get("vec_env", "batched") == "batched"
     if batched:
         venv = VecMonitor(HalfCarVecEnv(n, draws=draws, episodes_per_drive=per_drive,
@@ -451,7 +458,8 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
             venv = VecRoadScaledReward(venv)
     else:
         factories = [make_env(env_kwargs, draws=draws, episodes_per_drive=per_drive, seed=s,
-                              scaled_reward=scaled, features=features) for s in seeds]
+                              scaled_reward=scaled, features=features, no_flags=no_flags)
+                     for s in seeds]
         venv = (SubprocVecEnv(factories) if cfg["vec_env"] == "subproc"
                 else DummyVecEnv(factories))
     venv.seed(seeds[0])
@@ -465,13 +473,16 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
         # level by level).
         eval_env = HalfCarVecEnv(len(fixed), roads=fixed, **env_kwargs)
         eval_env = VecMonitor(VecRoadScaledReward(eval_env) if scaled else eval_env)
+        if no_flags:
+            venv = VecDropValidityFlags(venv)
+            eval_env = VecDropValidityFlags(eval_env)
         if features:
             dt = venv.unwrapped.venv.config.control_dt
             venv = VecMountVelocity(venv, dt)
             eval_env = VecMountVelocity(eval_env, dt)
     else:
         eval_env = DummyVecEnv([make_env(env_kwargs, roads=fixed, scaled_reward=scaled,
-                                         features=features)])
+                                         features=features, no_flags=no_flags)])
     if recipe.normalize is not None:
         if normalisation is not None and normalisation.exists():
             venv = VecNormalize.load(str(normalisation), venv)

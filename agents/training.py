@@ -416,7 +416,7 @@ def env_kwargs_for(observation: str, episode_seconds: float = 10.0,
 def make_env(env_kwargs: dict[str, Any], *, roads: Sequence[tuple[int, dict]] | None = None,
              draws: RoadDraws | None = None, episodes_per_drive: int = 1, seed: int = 0,
              monitor: bool = True, scaled_reward: bool = False,
-             features: bool = False) -> Callable[[], gym.Env]:
+             features: bool = False, no_flags: bool = False) -> Callable[[], gym.Env]:
     """A picklable factory of one wrapped env (for SB3's DummyVecEnv/SubprocVecEnv).
 
     ``roads`` (fixed ``(seed, options)`` roads) given: :class:`FixedRoadsWrapper`
@@ -424,23 +424,25 @@ def make_env(env_kwargs: dict[str, Any], *, roads: Sequence[tuple[int, dict]] | 
     With ``scaled_reward``, :class:`RoadScaledReward` wraps the training env above SB3's
     ``Monitor`` (which records the environment's reward) and the validation env below it
     (validation scores the training reward). ``monitor``: wrap in ``Monitor``.
+    ``no_flags``: :class:`agents.preview_flags.DropValidityFlagsWrapper` above those;
     ``features``: :class:`agents.features.MountVelocityWrapper` outermost.
     """
     return _EnvFactory(dict(env_kwargs), None if roads is None else list(roads),
                        draws or RoadDraws(), check_episodes_per_drive(episodes_per_drive),
-                       seed, monitor, scaled_reward, features)
+                       seed, monitor, scaled_reward, features, no_flags)
 
 
 class _EnvFactory:
     def __init__(self, env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled,
-                 features):
+                 features, no_flags=False):
         self.args = (env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled,
-                     features)
+                     features, no_flags)
 
     def __call__(self) -> gym.Env:
         import road_env  # noqa: F401  (registers the env in a subprocess)
 
-        env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled, feats = self.args
+        (env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled, feats,
+         no_flags) = self.args
         env = gym.make("road_env/HalfCar-v0", **env_kwargs)
         if roads is not None:
             env = FixedRoadsWrapper(env, roads)
@@ -455,6 +457,10 @@ class _EnvFactory:
             env = Monitor(env)
         if scaled and roads is None:
             env = RoadScaledReward(env)
+        if no_flags:
+            from agents.preview_flags import DropValidityFlagsWrapper
+
+            env = DropValidityFlagsWrapper(env)
         if feats:
             from agents.features import MountVelocityWrapper
 
@@ -500,7 +506,10 @@ class TrainedAgent:
     ``preview_steps`` come from the config, and ``predict`` rejects an observation of
     another length with a ValueError; ``actuation`` is the environment's it was trained on.
     A config whose observation is ``"ica"`` must name its estimator (``"estimator"``, as
-    train.py writes it): ValueError otherwise.
+    train.py writes it): ValueError otherwise. The recipe's policy-side filters run in
+    ``predict`` before the normalisation, as in training: the observation without the
+    preview's validity flags (:mod:`agents.preview_flags`), then the mount-velocity
+    features (:mod:`agents.features`).
     """
 
     def __init__(self, path: str | Path, model_file: str | None = None) -> None:
@@ -531,11 +540,16 @@ class TrainedAgent:
         self.model_path = files[0]
         self.name = self.config.get("name", path.name)
         self.family = run_family(self.config, self.name)
-        from agents.hyperparams import FEATURES_WRAPPER, parse_recipe
+        from agents.hyperparams import FEATURES_WRAPPER, FLAGS_WRAPPER, parse_recipe
 
         recipe = (parse_recipe(self.config["algo"], self.config["hyperparams"])
                   if "hyperparams" in self.config else None)
         self.features = recipe is not None and recipe.wrapper_kwargs(FEATURES_WRAPPER) is not None
+        self.kept: np.ndarray | None = None
+        if recipe is not None and recipe.wrapper_kwargs(FLAGS_WRAPPER) is not None:
+            from agents.preview_flags import kept_indices
+
+            self.kept = kept_indices(self.observation, self.preview_steps, self.actuation)
         self.control_dt = float(self.config.get("env_kwargs", {}).get("control_dt", 0.01))
         self._filter: Any = None
         from stable_baselines3 import PPO, SAC, TD3
@@ -581,6 +595,10 @@ class TrainedAgent:
             raise ValueError(
                 f"agent {self.name!r} was trained on the {self.observation!r} observation of "
                 f"length {self.obs_dim}; got shape {obs.shape}")
+        if self.kept is not None:
+            from agents.preview_flags import without_flags
+
+            obs = without_flags(obs, self.kept)
         if self.features:
             from agents.features import MountVelocity
 

@@ -25,6 +25,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvWrapper
 
 from agents.features import MountVelocity, augmented_space
+from agents.preview_flags import flagless_space, kept_indices, without_flags
 from agents.training import (
     RoadDraws,
     check_episodes_per_drive,
@@ -35,7 +36,7 @@ from road_env.config import REGISTERED_KWARGS
 from road_env.reward import REWARD_TERMS
 from road_env.vector_env import HalfCarVectorEnv
 
-__all__ = ["HalfCarVecEnv", "VecRoadScaledReward", "VecMountVelocity"]
+__all__ = ["HalfCarVecEnv", "VecRoadScaledReward", "VecMountVelocity", "VecDropValidityFlags"]
 
 
 class HalfCarVecEnv(VecEnv):
@@ -212,3 +213,33 @@ class VecMountVelocity(VecEnvWrapper):
             infos[i]["terminal_observation"] = self._filter.peek(last, [i])[0]
         self._filter.reset(dones)
         return self._filter.advance(obs), rewards, dones, infos
+
+
+class VecDropValidityFlags(VecEnvWrapper):
+    """:class:`agents.preview_flags.DropValidityFlagsWrapper` for a VecEnv over
+    :class:`HalfCarVecEnv`: the observations (and ``terminal_observation``) without the
+    preview's validity flags."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        if not isinstance(venv.unwrapped, HalfCarVecEnv):
+            raise TypeError(f"VecDropValidityFlags needs a HalfCarVecEnv below it, got "
+                            f"{type(venv.unwrapped).__name__}")
+        config = venv.unwrapped.venv.config
+        self.kept = kept_indices(config.observation, config.preview_steps, config.actuation)
+        if venv.observation_space.shape != (config.obs_dim,):
+            raise ValueError(
+                f"VecDropValidityFlags must wrap the environment's own observation (length "
+                f"{config.obs_dim}), got shape {venv.observation_space.shape}: put it before "
+                f"wrappers that add entries")
+        super().__init__(venv, observation_space=flagless_space(venv.observation_space,
+                                                                self.kept))
+
+    def reset(self) -> np.ndarray:
+        return without_flags(self.venv.reset(), self.kept)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = without_flags(
+                infos[i]["terminal_observation"], self.kept)
+        return without_flags(obs, self.kept), rewards, dones, infos
