@@ -13,14 +13,18 @@ their row shows what training on a perfect estimate gives, without the oracle's 
 look-ahead. The same agents are also driven with their preview read as a flat road (every
 rear-preview entry and the front entry 0, the masks as the env gives them): if they then
 drive better than with their estimate, the weights they learned on the estimated entries
-cost more than the entries bring; and with the estimator's entries high-passed
+cost more than the entries bring, and if as well, the entries bring nothing (the
+``oracle_rear`` agents are driven so too); and with the estimator's entries high-passed
 (``"wheel_eom_delay_hp"``: ``preview_hp`` =
 :data:`estimators.online.HIGH_PASSED_PREVIEW_HZ`), which attenuates the slowest part of
 the estimate's error and of the entries alike.
 
 ``python -m experiments.preview_swap --vehicle V [--family ppo_linear_comfort] [--episodes 5]
 [--seed 0] [--episode-seconds 10] --out DIR`` runs the shipped agents of
-``agents/shipped/V/<family>-{blind,oracle,estimated}-s*``; writes ``results.md`` and
+``agents/shipped/V/<family>-{blind,oracle,estimated}-s*``; a family without blind or oracle
+agents of its own that varies another by its name (``<recipe>_<variant>``) has that
+recipe's in their rows, as in the evaluation's statistics
+(:func:`agents.statistics.base_recipe`). Writes ``results.md`` and
 ``results.json`` to ``--out`` (atomically) and prints the table: per road class, seat a_w,
 actuator force RMS, suspension travel RMS and the environment's return per episode, means
 over the cells and the family's seeds.
@@ -53,11 +57,14 @@ class _EstimatedAgentView:
     the one the agent reads. Refuses an agent it does not fit (``ValueError``)."""
 
     observation = "estimated"
+    takes: tuple[str, ...] = ("estimated",)
+    """The observation modes of the agents the view fits."""
 
     def __init__(self, agent: Any) -> None:
-        if agent.observation != "estimated":
+        if agent.observation not in self.takes:
             raise ValueError(f"{agent.name!r} has the {agent.observation!r} observation; "
-                             f"{type(self).__name__} takes an 'estimated' agent")
+                             f"{type(self).__name__} takes an "
+                             f"{' or '.join(repr(m) for m in self.takes)} agent")
         self.agent, self.actuation, self.name = agent, agent.actuation, agent.name
         self.estimator = agent.estimator
 
@@ -93,13 +100,17 @@ class TruePreview(_EstimatedAgentView):
 
 
 class NoPreview(_EstimatedAgentView):
-    """An ``"estimated"`` agent whose preview reads as a flat road: the rear-preview entries
-    and the front entry of its observation set to 0 (the masks unchanged)."""
+    """An ``"estimated"`` or ``"oracle_rear"`` agent (the same layout) whose preview reads as
+    a flat road: the rear-preview entries and the front entry of its observation set to 0
+    (the masks unchanged), on its own observation mode."""
+
+    takes = ("estimated", "oracle_rear")
 
     def __init__(self, agent: Any) -> None:
         from road_env.observation import observation_layout
 
         super().__init__(agent)
+        self.observation = agent.observation
         layout = observation_layout("estimated", agent.preview_steps, agent.actuation)
         self.entries = np.array([k for k, (name, *_) in enumerate(layout)
                                  if (name.startswith("rear_preview_")
@@ -142,11 +153,29 @@ def _summary(results: Sequence[dict[str, Any]], classes: np.ndarray) -> dict[str
     return out
 
 
+def reference_dirs(vehicle: str, family: str, mode: str) -> tuple[str, list[Path]]:
+    """``(recipe, directories)`` of the shipped ``mode`` agents a family's estimated agents
+    are compared with: the family's own, else those of the recipe it varies
+    (:func:`agents.statistics.base_recipe`); no directories when neither is shipped."""
+    from agents.statistics import base_recipe
+
+    dirs = sorted((SHIPPED / vehicle).glob(f"{family}-{mode}-s*"))
+    if dirs or mode == "estimated":
+        return family, dirs
+    shipped = {d.name.rpartition("-")[0].rpartition("-")[0]
+               for d in (SHIPPED / vehicle).glob(f"*-{mode}-s*")}
+    base = base_recipe(family, shipped)
+    if base is None:
+        return family, []
+    return base, sorted((SHIPPED / vehicle).glob(f"{base}-{mode}-s*"))
+
+
 def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
         episode_seconds: float = 10.0, burn_in_seconds: float | None = None,
         warmup_seconds: float = 0.0) -> list[dict[str, Any]]:
     """Rows: passive, the family's blind and oracle agents, its oracle_rear agents (the
-    estimated entries, true) where they are shipped, its estimated agents, the estimated
+    estimated entries, true) where they are shipped, as trained and with their preview read
+    as 0, its estimated agents, the estimated
     agents with the true preview, with their preview read as 0 and with the entries
     high-passed (:class:`HighPassedPreview`); ``burn_in_seconds``
     (default: the evaluation command's) and ``warmup_seconds`` as in
@@ -167,6 +196,8 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
               ("oracle", "the family's oracle agents (true preview)", None, ""),
               ("oracle_rear", "the family's oracle_rear agents (trained on the true rear "
                               "preview)", None, ""),
+              ("oracle_rear", "the same agents with their preview read as 0", NoPreview,
+               " with no preview"),
               ("estimated", "the family's estimated agents (their estimate)", None, ""),
               ("estimated", "the same agents given the true rear preview", TruePreview,
                " given the true preview"),
@@ -175,7 +206,7 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
               ("estimated", f"the same agents with the entries high-passed ({HIGH_PASSED})",
                HighPassedPreview, f" with {HIGH_PASSED}"))
     for mode, what, wrap, suffix in groups:
-        dirs = sorted((SHIPPED / vehicle).glob(f"{family}-{mode}-s*"))
+        recipe, dirs = reference_dirs(vehicle, family, mode)
         if not dirs and mode == "oracle_rear":
             continue
         if not dirs:
@@ -186,7 +217,7 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
             agent = TrainedAgent(d)
             results.append(rollout(wrap(agent) if wrap else agent, protocol,
                                    keep_traces=False))
-        name = f"{family}-{mode}{suffix}"
+        name = f"{recipe}-{mode}{suffix}"
         rows.append({"name": name, "what": what, "runs": len(dirs),
                      **_summary(results, classes)})
     return rows
@@ -232,7 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if value is not None and not (math.isfinite(value) and value >= 0):
             parser.error(f"--{name.replace('_', '-')} must be >= 0, got {value}")
     for mode in ("blind", "oracle", "estimated"):
-        if not list((SHIPPED / args.vehicle).glob(f"{args.family}-{mode}-s*")):
+        if not reference_dirs(args.vehicle, args.family, mode)[1]:
             parser.error(f"--family {args.family!r}: no shipped {args.family}-{mode}-s* "
                          f"agents for {args.vehicle}")
     burn = EVALUATION_BURN_IN_SECONDS if args.burn_in_seconds is None else args.burn_in_seconds

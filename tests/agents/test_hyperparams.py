@@ -20,6 +20,7 @@ ROOT = Path(train.__file__).resolve().parent
                                        ("ppo", "ppo_linear_comfort_halflr_10m"),
                                        ("ppo", "ppo_linear_comfort_hp"),
                                        ("ppo", "ppo_linear_comfort_from_rest"),
+                                       ("ppo", "ppo_linear_comfort_no_flags"),
                                        ("sac", "sac"), ("td3", "td3")])
 def test_shipped_recipes_parse_and_build_their_model(algo, name):
     recipe = load_recipe(ROOT / "hyperparams" / f"{name}.yml", algo)
@@ -58,6 +59,14 @@ def test_the_from_rest_recipe_is_the_comfort_recipe_without_the_warm_up():
     recipe, rest = _entry("ppo_linear_comfort"), _entry("ppo_linear_comfort_from_rest")
     assert rest["env_kwargs"].pop("warmup_seconds") == 0.0
     assert rest == recipe
+
+
+def test_the_no_flags_recipe_is_the_comfort_recipe_with_the_flags_wrapper():
+    from agents.hyperparams import FLAGS_WRAPPER
+
+    recipe, no_flags = _entry("ppo_linear_comfort"), _entry("ppo_linear_comfort_no_flags")
+    no_flags["env_wrapper"].remove(FLAGS_WRAPPER)
+    assert no_flags == recipe
 
 
 @pytest.mark.parametrize("entry, message", [

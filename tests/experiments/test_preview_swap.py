@@ -50,6 +50,10 @@ def test_no_preview_zeroes_the_entries_and_keeps_the_rest():
     want, _ = agent.predict(flat, episode_start=start)
     np.testing.assert_array_equal(got, want)
     assert np.abs(got - agent.predict(obs, episode_start=start)[0]).max() > 1e-3
+    perfect = preview_swap.NoPreview(
+        TrainedAgent(SHIPPED / "passenger_car_25ms" / "ppo_linear_comfort-oracle_rear-s0"))
+    assert (perfect.observation, perfect.estimator) == ("oracle_rear", None)
+    np.testing.assert_array_equal(perfect.entries, blanked.entries)
 
 
 @pytest.mark.parametrize(("wrapper", "agent"), [
@@ -59,7 +63,8 @@ def test_no_preview_zeroes_the_entries_and_keeps_the_rest():
     ("HighPassedPreview", "ppo_linear_comfort_hp-estimated-s0"),  # not the default estimator
 ])
 def test_the_wrappers_refuse_an_agent_they_do_not_fit(wrapper, agent):
-    with pytest.raises(ValueError, match=f"{wrapper} takes an 'estimated' agent"):
+    with pytest.raises(ValueError, match=f"{wrapper} takes an 'estimated'( or "
+                                         f"'oracle_rear')? agent"):
         getattr(preview_swap, wrapper)(TrainedAgent(SHIPPED / "passenger_car_25ms" / agent))
 
 
@@ -91,7 +96,8 @@ def test_the_table_holds_every_group_of_the_family(tmp_path):
     rows = json.loads((out / "results.json").read_text())["rows"]
     assert [r["name"] for r in rows] == [
         "passive", "ppo_linear_comfort-blind", "ppo_linear_comfort-oracle",
-        "ppo_linear_comfort-oracle_rear", "ppo_linear_comfort-estimated",
+        "ppo_linear_comfort-oracle_rear", "ppo_linear_comfort-oracle_rear with no preview",
+        "ppo_linear_comfort-estimated",
         "ppo_linear_comfort-estimated given the true preview",
         "ppo_linear_comfort-estimated with no preview",
         "ppo_linear_comfort-estimated with wheel_eom_delay_hp"]
@@ -101,6 +107,22 @@ def test_the_table_holds_every_group_of_the_family(tmp_path):
     assert "| ppo_linear_comfort-estimated given the true preview | 5 |" in text
     assert "| ppo_linear_comfort-estimated with no preview | 5 |" in text
     assert "scored after 10 s under the controller" in text
+
+
+def test_a_variant_without_reference_agents_is_compared_with_its_base_recipes():
+    """``ppo_linear_comfort_hp`` ships only estimated agents: its blind, oracle and
+    oracle_rear rows are ``ppo_linear_comfort``'s; its estimated rows are its own."""
+    car = SHIPPED / "passenger_car_25ms"
+    for mode in ("blind", "oracle", "oracle_rear"):
+        recipe, dirs = preview_swap.reference_dirs("passenger_car_25ms", "ppo_linear_comfort_hp",
+                                                   mode)
+        assert recipe == "ppo_linear_comfort"
+        assert dirs == sorted(car.glob(f"ppo_linear_comfort-{mode}-s*")) and len(dirs) == 5
+    recipe, dirs = preview_swap.reference_dirs("passenger_car_25ms", "ppo_linear_comfort_hp",
+                                               "estimated")
+    assert recipe == "ppo_linear_comfort_hp"
+    assert [d.name for d in dirs] == [f"ppo_linear_comfort_hp-estimated-s{i}" for i in range(5)]
+    assert preview_swap.reference_dirs("passenger_car_25ms", "other_recipe", "blind")[1] == []
 
 
 @pytest.mark.parametrize("argv", [["--episodes", "0"], ["--episode-seconds", "0"],
