@@ -21,6 +21,7 @@ ROOT = Path(train.__file__).resolve().parent
                                        ("ppo", "ppo_linear_comfort_hp"),
                                        ("ppo", "ppo_linear_comfort_from_rest"),
                                        ("ppo", "ppo_linear_comfort_no_flags"),
+                                       ("ppo", "ppo_linear_comfort_halflr_no_flags"),
                                        ("sac", "sac"), ("td3", "td3")])
 def test_shipped_recipes_parse_and_build_their_model(algo, name):
     recipe = load_recipe(ROOT / "hyperparams" / f"{name}.yml", algo)
@@ -61,10 +62,11 @@ def test_the_from_rest_recipe_is_the_comfort_recipe_without_the_warm_up():
     assert rest == recipe
 
 
-def test_the_no_flags_recipe_is_the_comfort_recipe_with_the_flags_wrapper():
+@pytest.mark.parametrize("base", ["ppo_linear_comfort", "ppo_linear_comfort_halflr"])
+def test_a_no_flags_recipe_is_its_base_recipe_with_the_flags_wrapper(base):
     from agents.hyperparams import FLAGS_WRAPPER
 
-    recipe, no_flags = _entry("ppo_linear_comfort"), _entry("ppo_linear_comfort_no_flags")
+    recipe, no_flags = _entry(base), _entry(f"{base}_no_flags")
     no_flags["env_wrapper"].remove(FLAGS_WRAPPER)
     assert no_flags == recipe
 
@@ -143,17 +145,26 @@ def test_train_rejects_a_bad_recipe_before_any_run(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_rl_zoo3_trains_from_the_shipped_recipe(tmp_path):
-    """rl-zoo3 reads hyperparams/ppo.yml as it is (the recipe's wrappers included)."""
+@pytest.mark.parametrize(("name", "observation", "policy_inputs"), [
+    ("ppo", "blind", 12 + 2), ("ppo_linear_comfort_no_flags", "estimated", 33 - 10 + 2)])
+def test_rl_zoo3_trains_from_the_shipped_recipe(tmp_path, name, observation, policy_inputs):
+    """rl-zoo3 reads a shipped recipe as it is (its wrappers included: the policy's input is
+    the observation without the validity flags where the recipe drops them, plus the two
+    mount-velocity features)."""
+    from stable_baselines3 import PPO
+
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID,
-           "--gym-packages", "road_env", "--conf-file", str(ROOT / "hyperparams" / "ppo.yml"),
-           "-n", "1024", "--eval-freq", "-1", "--log-folder", str(tmp_path),
+           "--gym-packages", "road_env", "--conf-file",
+           str(ROOT / "hyperparams" / f"{name}.yml"), "-n", "1024", "--eval-freq", "-1",
+           "--log-folder", str(tmp_path), "--env-kwargs", f"observation:'{observation}'",
            "--hyperparams", "n_envs:2", "n_steps:256", "batch_size:256"]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     runs = list((tmp_path / "ppo").glob("road_env-HalfCar-v0_*"))
     assert runs and (runs[0] / "road_env-HalfCar-v0.zip").exists()
     assert (runs[0] / "road_env-HalfCar-v0" / "vecnormalize.pkl").exists()
+    model = PPO.load(runs[0] / "road_env-HalfCar-v0.zip", device="cpu")
+    assert model.observation_space.shape == (policy_inputs,)
 
 
 def test_a_recipes_reward_weights_set_the_training_and_validation_envs_only():
