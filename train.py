@@ -46,9 +46,9 @@ from pathlib import Path
 from typing import Any
 
 from agents.hyperparams import (
+    DROP_FLAGS_WRAPPER,
     ENV_ID,
     FEATURES_WRAPPER,
-    FLAGS_WRAPPER,
     ROADS_WRAPPER,
     SCALED_REWARD_WRAPPER,
     Recipe,
@@ -449,7 +449,7 @@ def _build_envs(cfg: dict[str, Any], recipe: Recipe, seed_offset: int,
     draws = RoadDraws.parse(**roads)
     scaled = recipe.wrapper_kwargs(SCALED_REWARD_WRAPPER) is not None
     features = recipe.wrapper_kwargs(FEATURES_WRAPPER) is not None
-    no_flags = recipe.wrapper_kwargs(FLAGS_WRAPPER) is not None
+    no_flags = recipe.wrapper_kwargs(DROP_FLAGS_WRAPPER) is not None
     batched = cfg.get("vec_env", "batched") == "batched"
     if batched:
         venv = VecMonitor(HalfCarVecEnv(n, draws=draws, episodes_per_drive=per_drive,

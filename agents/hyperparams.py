@@ -38,14 +38,16 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["ENV_ID", "Recipe", "load_recipe", "parse_recipe", "KNOWN_WRAPPERS", "ROADS_WRAPPER",
-           "SCALED_REWARD_WRAPPER", "FEATURES_WRAPPER", "FLAGS_WRAPPER", "TRAINING_ENV_KEYS"]
+           "SCALED_REWARD_WRAPPER", "FEATURES_WRAPPER", "DROP_FLAGS_WRAPPER",
+           "TRAINING_ENV_KEYS"]
 
 ENV_ID = "road_env/HalfCar-v0"
 ROADS_WRAPPER = "agents.training.RandomRoadWrapper"
 SCALED_REWARD_WRAPPER = "agents.training.RoadScaledReward"
 FEATURES_WRAPPER = "agents.features.MountVelocityWrapper"
-FLAGS_WRAPPER = "agents.preview_flags.DropValidityFlagsWrapper"
-KNOWN_WRAPPERS = (ROADS_WRAPPER, SCALED_REWARD_WRAPPER, FLAGS_WRAPPER, FEATURES_WRAPPER)
+DROP_FLAGS_WRAPPER = "agents.preview_flags.DropValidityFlagsWrapper"
+KNOWN_WRAPPERS = (ROADS_WRAPPER, SCALED_REWARD_WRAPPER, DROP_FLAGS_WRAPPER,
+                  FEATURES_WRAPPER)
 """The ``env_wrapper`` entries train.py knows (it runs their batched equivalents)."""
 
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_wrapper",
@@ -338,15 +340,19 @@ def parse_recipe(algo: str, entry: dict[str, Any], source: str = "") -> Recipe:
             raise ValueError(f"{_where(source, 'env_wrapper')}: {item!r} is not allowed; "
                              f"allowed: {list(KNOWN_WRAPPERS)} (optionally with a dict of "
                              "keyword arguments)")
-        if path == FLAGS_WRAPPER and kwargs:
+        if path == DROP_FLAGS_WRAPPER and kwargs:
             raise ValueError(f"{_where(source, 'env_wrapper')}: {path} takes no arguments, "
                              f"got {kwargs!r}")
+        if any(path == p for p, _ in wrappers):
+            raise ValueError(f"{_where(source, 'env_wrapper')}: {path} is listed twice; "
+                             "each wrapper may appear once")
         wrappers.append((path, dict(kwargs or {})))
     order = [p for p, _ in wrappers]
-    if FLAGS_WRAPPER in order and FEATURES_WRAPPER in order and (
-            order.index(FLAGS_WRAPPER) > order.index(FEATURES_WRAPPER)):
-        raise ValueError(f"{_where(source, 'env_wrapper')}: {FLAGS_WRAPPER} must come before "
-                         f"{FEATURES_WRAPPER} (it reads the environment's own observation)")
+    if DROP_FLAGS_WRAPPER in order and FEATURES_WRAPPER in order and (
+            order.index(DROP_FLAGS_WRAPPER) > order.index(FEATURES_WRAPPER)):
+        raise ValueError(f"{_where(source, 'env_wrapper')}: {DROP_FLAGS_WRAPPER} must come "
+                         f"before {FEATURES_WRAPPER} (it reads the environment's own "
+                         "observation)")
     env_kwargs = _check_mapping("env_kwargs",
                                 _literal(entry.get("env_kwargs", {}), "env_kwargs", source),
                                 TRAINING_ENV_KEYS, source, "a dict")

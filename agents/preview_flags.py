@@ -11,7 +11,7 @@ of 1e-3 for them and maps a 0, the preview of an estimator that is not ready (a 
 rest), to its clip of -10 standard deviations, an input the policy never met.
 
 Without the flags a policy reads an entry that holds no preview as a zero preview, which it
-meets on every flat stretch of road. :func:`kept_indices` finds what stays in the
+meets on every flat stretch of road. :func:`flag_filter` finds what stays in the
 environment's own layout; :class:`DropValidityFlagsWrapper` (a single env, the form
 rl-zoo3's ``env_wrapper`` takes) and :class:`agents.vec_env.VecDropValidityFlags` (a VecEnv)
 remove the flags, and :class:`agents.training.TrainedAgent` removes them before its policy.
@@ -20,7 +20,7 @@ The blind observation has no flags: there the filter changes nothing.
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -29,41 +29,44 @@ from gymnasium import spaces
 from road_env.config import resolve_observation
 from road_env.observation import observation_layout
 
-__all__ = ["FLAG_PREFIX", "kept_indices", "without_flags", "flagless_space",
-           "DropValidityFlagsWrapper"]
+__all__ = ["FLAG_PREFIX", "FlagFilter", "flag_filter", "DropValidityFlagsWrapper"]
 
 FLAG_PREFIX = "rear_preview_valid_"
 """Name prefix of the validity flags in the observation layout."""
 
 
-def kept_indices(observation: str, preview_steps: int = 10,
-                 actuation: str = "active") -> np.ndarray:
-    """Indices of the observation entries that are not validity flags, in order."""
+@dataclass(frozen=True, eq=False)
+class FlagFilter:
+    """The entries ``kept`` (indices, in order) of an observation of length ``n_obs``."""
+
+    kept: np.ndarray
+    n_obs: int
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """``obs`` (..., n_obs) without the flags (float32); ValueError for another length."""
+        obs = np.asarray(obs)
+        if obs.shape[-1:] != (self.n_obs,):
+            raise ValueError(f"observation of shape {obs.shape}: the flags filter takes the "
+                             f"environment's own observation, of length {self.n_obs}")
+        return obs[..., self.kept].astype(np.float32, copy=False)
+
+    def space(self, space: spaces.Box) -> spaces.Box:
+        """The observation space of the filtered observation."""
+        if space.shape != (self.n_obs,):
+            raise ValueError(f"observation space of shape {space.shape}: the flags filter "
+                             f"takes the environment's own observation, of length "
+                             f"{self.n_obs}; put it before wrappers that add entries")
+        return spaces.Box(space.low[self.kept], space.high[self.kept], dtype=np.float32)
+
+
+def flag_filter(observation: str, preview_steps: int = 10,
+                actuation: str = "active") -> FlagFilter:
+    """The filter of the observation mode's layout: every entry that is not a validity flag."""
     mode = resolve_observation(observation)[0]
     names = [name for name, _, _ in observation_layout(mode, preview_steps, actuation)]
-    return np.array([i for i, name in enumerate(names) if not name.startswith(FLAG_PREFIX)],
+    kept = np.array([i for i, name in enumerate(names) if not name.startswith(FLAG_PREFIX)],
                     dtype=np.intp)
-
-
-def without_flags(obs: np.ndarray, kept: np.ndarray) -> np.ndarray:
-    """``obs`` (..., n_obs) with only the entries ``kept`` (float32)."""
-    obs = np.asarray(obs)
-    if obs.shape[-1] <= int(kept[-1]):
-        raise ValueError(f"observation of length {obs.shape[-1]} does not hold the layout's "
-                         f"{int(kept[-1]) + 1} entries")
-    return obs[..., kept].astype(np.float32)
-
-
-def flagless_space(space: spaces.Box, kept: np.ndarray) -> spaces.Box:
-    """The observation space of :func:`without_flags`."""
-    if space.shape != (space.shape[0],) or space.shape[0] <= int(kept[-1]):
-        raise ValueError(f"observation space of shape {space.shape} does not hold the "
-                         f"layout's {int(kept[-1]) + 1} entries")
-    return spaces.Box(space.low[kept], space.high[kept], dtype=np.float32)
-
-
-def _layout_of(config: Any) -> np.ndarray:
-    return kept_indices(config.observation, config.preview_steps, config.actuation)
+    return FlagFilter(kept, len(names))
 
 
 class DropValidityFlagsWrapper(gym.ObservationWrapper):
@@ -71,13 +74,9 @@ class DropValidityFlagsWrapper(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        self.kept = _layout_of(env.unwrapped.config)
-        if env.observation_space.shape != (env.unwrapped.config.obs_dim,):
-            raise ValueError(
-                f"DropValidityFlagsWrapper must wrap the environment's own observation "
-                f"(length {env.unwrapped.config.obs_dim}), got shape "
-                f"{env.observation_space.shape}: put it before wrappers that add entries")
-        self.observation_space = flagless_space(env.observation_space, self.kept)
+        config = env.unwrapped.config
+        self.flags = flag_filter(config.observation, config.preview_steps, config.actuation)
+        self.observation_space = self.flags.space(env.observation_space)
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
-        return without_flags(observation, self.kept)
+        return self.flags(observation)

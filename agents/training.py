@@ -434,7 +434,7 @@ def make_env(env_kwargs: dict[str, Any], *, roads: Sequence[tuple[int, dict]] | 
 
 class _EnvFactory:
     def __init__(self, env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled,
-                 features, no_flags=False):
+                 features, no_flags):
         self.args = (env_kwargs, roads, draws, episodes_per_drive, seed, monitor, scaled,
                      features, no_flags)
 
@@ -540,16 +540,16 @@ class TrainedAgent:
         self.model_path = files[0]
         self.name = self.config.get("name", path.name)
         self.family = run_family(self.config, self.name)
-        from agents.hyperparams import FEATURES_WRAPPER, FLAGS_WRAPPER, parse_recipe
+        from agents.hyperparams import DROP_FLAGS_WRAPPER, FEATURES_WRAPPER, parse_recipe
 
         recipe = (parse_recipe(self.config["algo"], self.config["hyperparams"])
                   if "hyperparams" in self.config else None)
         self.features = recipe is not None and recipe.wrapper_kwargs(FEATURES_WRAPPER) is not None
-        self.kept: np.ndarray | None = None
-        if recipe is not None and recipe.wrapper_kwargs(FLAGS_WRAPPER) is not None:
-            from agents.preview_flags import kept_indices
+        self.flags: Any = None
+        if recipe is not None and recipe.wrapper_kwargs(DROP_FLAGS_WRAPPER) is not None:
+            from agents.preview_flags import flag_filter
 
-            self.kept = kept_indices(self.observation, self.preview_steps, self.actuation)
+            self.flags = flag_filter(self.observation, self.preview_steps, self.actuation)
         self.control_dt = float(self.config.get("env_kwargs", {}).get("control_dt", 0.01))
         self._filter: Any = None
         from stable_baselines3 import PPO, SAC, TD3
@@ -595,10 +595,8 @@ class TrainedAgent:
             raise ValueError(
                 f"agent {self.name!r} was trained on the {self.observation!r} observation of "
                 f"length {self.obs_dim}; got shape {obs.shape}")
-        if self.kept is not None:
-            from agents.preview_flags import without_flags
-
-            obs = without_flags(obs, self.kept)
+        if self.flags is not None:
+            obs = self.flags(obs)
         if self.features:
             from agents.features import MountVelocity
 

@@ -25,7 +25,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvWrapper
 
 from agents.features import MountVelocity, augmented_space
-from agents.preview_flags import flagless_space, kept_indices, without_flags
+from agents.preview_flags import flag_filter
 from agents.training import (
     RoadDraws,
     check_episodes_per_drive,
@@ -225,21 +225,14 @@ class VecDropValidityFlags(VecEnvWrapper):
             raise TypeError(f"VecDropValidityFlags needs a HalfCarVecEnv below it, got "
                             f"{type(venv.unwrapped).__name__}")
         config = venv.unwrapped.venv.config
-        self.kept = kept_indices(config.observation, config.preview_steps, config.actuation)
-        if venv.observation_space.shape != (config.obs_dim,):
-            raise ValueError(
-                f"VecDropValidityFlags must wrap the environment's own observation (length "
-                f"{config.obs_dim}), got shape {venv.observation_space.shape}: put it before "
-                f"wrappers that add entries")
-        super().__init__(venv, observation_space=flagless_space(venv.observation_space,
-                                                                self.kept))
+        self.flags = flag_filter(config.observation, config.preview_steps, config.actuation)
+        super().__init__(venv, observation_space=self.flags.space(venv.observation_space))
 
     def reset(self) -> np.ndarray:
-        return without_flags(self.venv.reset(), self.kept)
+        return self.flags(self.venv.reset())
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         obs, rewards, dones, infos = self.venv.step_wait()
         for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = without_flags(
-                infos[i]["terminal_observation"], self.kept)
-        return without_flags(obs, self.kept), rewards, dones, infos
+            infos[i]["terminal_observation"] = self.flags(infos[i]["terminal_observation"])
+        return self.flags(obs), rewards, dones, infos

@@ -11,7 +11,9 @@ roads (no held-out seed):
 
 * as the environment observes them;
 * with the validity flags, while the estimator is not ready, set as a ready estimator sets
-  them (the entries still 0, a flat road ahead): the input the agent met in training;
+  them (the entries still 0, a flat road ahead): the input the agent met in training
+  (not for agents whose input leaves the flags out, :mod:`agents.preview_flags`, where it
+  would repeat the row above);
 * after the registered warm-up, the start the agents train on;
 
 beside the family's blind agents from rest, where shipped. Per 5-s window of the drive it
@@ -139,8 +141,10 @@ def run(vehicle: str, family: str, classes: Sequence[str], speed: float, episode
             dirs = sorted((SHIPPED / vehicle).glob(f"{family}-{mode}-s*"))
             if not dirs:
                 continue
-            runs = [drive(TrainedAgent(d), protocol(road_class, warmup), with_flags)
-                    for d in dirs]
+            agents = [TrainedAgent(d) for d in dirs]
+            if with_flags and all(a.flags is not None for a in agents):
+                continue  # the agents drop the flags: the row would repeat "as observed"
+            runs = [drive(a, protocol(road_class, warmup), with_flags) for a in agents]
             force = np.array([r["force_rms"] for r in runs])
             rows.append({"name": f"{family}-{mode}", "class": road_class, "start": start,
                          "runs": len(dirs), "warmup_seconds": warmup,

@@ -13,8 +13,8 @@ their row shows what training on a perfect estimate gives, without the oracle's 
 look-ahead. The same agents are also driven with their preview read as a flat road (every
 rear-preview entry and the front entry 0, the masks as the env gives them): if they then
 drive better than with their estimate, the weights they learned on the estimated entries
-cost more than the entries bring, and if as well, the entries bring nothing (the
-``oracle_rear`` agents are driven so too); and with the estimator's entries high-passed
+cost more than the entries bring; if they drive as well, the entries bring them nothing.
+The ``oracle_rear`` agents are driven so too; and with the estimator's entries high-passed
 (``"wheel_eom_delay_hp"``: ``preview_hp`` =
 :data:`estimators.online.HIGH_PASSED_PREVIEW_HZ`), which attenuates the slowest part of
 the estimate's error and of the entries alike.
@@ -173,7 +173,8 @@ def reference_dirs(vehicle: str, family: str, mode: str) -> tuple[str, list[Path
 def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
         episode_seconds: float = 10.0, burn_in_seconds: float | None = None,
         warmup_seconds: float = 0.0) -> list[dict[str, Any]]:
-    """Rows: passive, the family's blind and oracle agents, its oracle_rear agents (the
+    """Rows: passive, the family's blind and oracle agents (those of the recipe it varies
+    where it has none, :func:`reference_dirs`), its oracle_rear agents (the
     estimated entries, true) where they are shipped, as trained and with their preview read
     as 0, its estimated agents, the estimated
     agents with the true preview, with their preview read as 0 and with the entries
@@ -192,9 +193,9 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
     rows = [{"name": "passive", "what": "reference", "runs": 1,
              **_summary([rollout(make_controller("passive"), protocol, keep_traces=False)],
                         classes)}]
-    groups = (("blind", "the family's blind agents", None, ""),
-              ("oracle", "the family's oracle agents (true preview)", None, ""),
-              ("oracle_rear", "the family's oracle_rear agents (trained on the true rear "
+    groups = (("blind", "{whose} blind agents", None, ""),
+              ("oracle", "{whose} oracle agents (true preview)", None, ""),
+              ("oracle_rear", "{whose} oracle_rear agents (trained on the true rear "
                               "preview)", None, ""),
               ("oracle_rear", "the same agents with their preview read as 0", NoPreview,
                " with no preview"),
@@ -218,7 +219,8 @@ def run(vehicle: str, family: str, episodes: int = 5, seed: int = 0,
             results.append(rollout(wrap(agent) if wrap else agent, protocol,
                                    keep_traces=False))
         name = f"{recipe}-{mode}{suffix}"
-        rows.append({"name": name, "what": what, "runs": len(dirs),
+        whose = "the family's" if recipe == family else f"the recipe it varies ({recipe})'s"
+        rows.append({"name": name, "what": what.format(whose=whose), "runs": len(dirs),
                      **_summary(results, classes)})
     return rows
 
@@ -265,7 +267,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for mode in ("blind", "oracle", "estimated"):
         if not reference_dirs(args.vehicle, args.family, mode)[1]:
             parser.error(f"--family {args.family!r}: no shipped {args.family}-{mode}-s* "
-                         f"agents for {args.vehicle}")
+                         f"agents for {args.vehicle}"
+                         + ("" if mode == "estimated" else
+                            ", nor of a recipe it varies (<recipe>_<variant>)"))
     burn = EVALUATION_BURN_IN_SECONDS if args.burn_in_seconds is None else args.burn_in_seconds
     t0 = time.time()
     rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds, burn,

@@ -64,10 +64,10 @@ def test_the_from_rest_recipe_is_the_comfort_recipe_without_the_warm_up():
 
 @pytest.mark.parametrize("base", ["ppo_linear_comfort", "ppo_linear_comfort_halflr"])
 def test_a_no_flags_recipe_is_its_base_recipe_with_the_flags_wrapper(base):
-    from agents.hyperparams import FLAGS_WRAPPER
+    from agents.hyperparams import DROP_FLAGS_WRAPPER
 
     recipe, no_flags = _entry(base), _entry(f"{base}_no_flags")
-    no_flags["env_wrapper"].remove(FLAGS_WRAPPER)
+    no_flags["env_wrapper"].remove(DROP_FLAGS_WRAPPER)
     assert no_flags == recipe
 
 

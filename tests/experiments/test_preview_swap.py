@@ -56,15 +56,15 @@ def test_no_preview_zeroes_the_entries_and_keeps_the_rest():
     np.testing.assert_array_equal(perfect.entries, blanked.entries)
 
 
-@pytest.mark.parametrize(("wrapper", "agent"), [
-    ("TruePreview", "ppo_linear_comfort-oracle-s0"),
-    ("NoPreview", "ppo_linear_comfort-blind-s0"),
-    ("HighPassedPreview", "ppo_linear_comfort-oracle-s0"),
-    ("HighPassedPreview", "ppo_linear_comfort_hp-estimated-s0"),  # not the default estimator
+@pytest.mark.parametrize(("wrapper", "agent", "takes"), [
+    ("TruePreview", "ppo_linear_comfort-oracle-s0", "'estimated'"),
+    ("NoPreview", "ppo_linear_comfort-blind-s0", "'estimated' or 'oracle_rear'"),
+    ("HighPassedPreview", "ppo_linear_comfort-oracle-s0", "'estimated'"),
+    # not the default estimator
+    ("HighPassedPreview", "ppo_linear_comfort_hp-estimated-s0", "'estimated'"),
 ])
-def test_the_wrappers_refuse_an_agent_they_do_not_fit(wrapper, agent):
-    with pytest.raises(ValueError, match=f"{wrapper} takes an 'estimated'( or "
-                                         f"'oracle_rear')? agent"):
+def test_the_wrappers_refuse_an_agent_they_do_not_fit(wrapper, agent, takes):
+    with pytest.raises(ValueError, match=f"{wrapper} takes an {takes} agent"):
         getattr(preview_swap, wrapper)(TrainedAgent(SHIPPED / "passenger_car_25ms" / agent))
 
 
