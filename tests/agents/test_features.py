@@ -11,6 +11,7 @@ import road_env  # noqa: F401  (registers the id)
 from agents.features import TAU, MountVelocity, MountVelocityWrapper
 from agents.vec_env import HalfCarVecEnv, VecMountVelocity
 from road_env.observation import BODY_ACC_SCALE, RATE_SCALE
+from tests.agents.vec_compare import drive_both
 
 
 def test_features_are_the_leaky_integral_of_the_mount_accelerations():
@@ -31,19 +32,6 @@ def test_batched_features_equal_single_env_wrappers_across_episode_ends():
     batched = VecMountVelocity(HalfCarVecEnv(n, **kw), 0.01)
     dummy = DummyVecEnv([lambda: MountVelocityWrapper(gym.make("road_env/HalfCar-v0", **kw))
                          for _ in range(n)])
-    batched.seed(11)
-    dummy.seed(11)
-    np.testing.assert_array_equal(batched.reset(), dummy.reset())
-    actions = np.random.default_rng(3).uniform(-1, 1, (60, n, 2)).astype(np.float32)
-    ends = 0
-    for t in range(60):
-        ob, _, db, ib = batched.step(actions[t])
-        od, _, dd, id_ = dummy.step(actions[t])
-        np.testing.assert_array_equal(ob, od, err_msg=f"step {t}")
-        for i in np.flatnonzero(dd):
-            np.testing.assert_array_equal(ib[i]["terminal_observation"],
-                                          id_[i]["terminal_observation"])
-            ends += 1
-        assert ob.shape == (n, 14)
-    assert ends >= 2 * n
+    assert batched.observation_space.shape == (14,)
+    assert drive_both(batched, dummy, seed=11, steps=60, action_seed=3) >= 2 * n
     batched.close()

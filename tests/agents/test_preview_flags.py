@@ -17,6 +17,7 @@ import train
 from agents.hyperparams import DROP_FLAGS_WRAPPER, ENV_ID, FEATURES_WRAPPER, load_recipe
 from agents.preview_flags import DropValidityFlagsWrapper, flag_filter
 from agents.vec_env import HalfCarVecEnv, VecDropValidityFlags
+from tests.agents.vec_compare import drive_both
 
 ROOT = Path(train.__file__).resolve().parent
 KW = {"observation": "estimated", "episode_seconds": 0.3, "warmup_seconds": 0.0,
@@ -77,21 +78,8 @@ def test_batched_flag_removal_equals_single_env_wrappers_across_episode_ends():
     dummy = DummyVecEnv([lambda: DropValidityFlagsWrapper(gym.make("road_env/HalfCar-v0", **KW))
                          for _ in range(n)])
     assert batched.observation_space == dummy.observation_space
-    batched.seed(5)
-    dummy.seed(5)
-    np.testing.assert_array_equal(batched.reset(), dummy.reset())
-    actions = np.random.default_rng(1).uniform(-1, 1, (70, n, 2)).astype(np.float32)
-    ends = 0
-    for t in range(70):
-        ob, rb, db, ib = batched.step(actions[t])
-        od, rd, dd, id_ = dummy.step(actions[t])
-        np.testing.assert_array_equal(ob, od, err_msg=f"step {t}")
-        np.testing.assert_array_equal(db, dd)
-        for i in np.flatnonzero(dd):
-            np.testing.assert_array_equal(ib[i]["terminal_observation"],
-                                          id_[i]["terminal_observation"])
-            ends += 1
-    assert ends >= 2 * n
+    assert batched.observation_space.shape == (len(_names()) - 4,)
+    assert drive_both(batched, dummy, seed=5, steps=70, action_seed=1) >= 2 * n
     batched.close()
 
 

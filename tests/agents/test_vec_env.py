@@ -10,20 +10,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 import road_env  # noqa: F401  (registers the id)
 from agents.training import RoadDraws, make_env
 from agents.vec_env import HalfCarVecEnv
-
-
-def _step_both(batched, dummy, action, t):
-    """One step of both vector envs: observations, rewards, dones and terminal observations
-    equal; returns the dones and both infos."""
-    ob, rb, db, ib = batched.step(action)
-    od, rd, dd, id_ = dummy.step(action)
-    np.testing.assert_array_equal(ob, od, err_msg=f"step {t}")
-    np.testing.assert_array_equal(rb, rd)
-    np.testing.assert_array_equal(db, dd)
-    for i in np.flatnonzero(dd):
-        np.testing.assert_array_equal(ib[i]["terminal_observation"],
-                                      id_[i]["terminal_observation"])
-    return dd, ib, id_
+from tests.agents.vec_compare import step_both
 
 
 @pytest.mark.parametrize("kwargs", [
@@ -42,7 +29,7 @@ def test_batched_vec_env_equals_dummy_vec_env_step_for_step(kwargs):
     actions = np.random.default_rng(1).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
     ends = {"terminal": 0, "truncated": 0}
     for t in range(steps):
-        dd, ib, id_ = _step_both(batched, dummy, actions[t], t)
+        dd, ib, id_ = step_both(batched, dummy, actions[t], t)
         for i in np.flatnonzero(dd):
             assert ib[i]["TimeLimit.truncated"] == id_[i]["TimeLimit.truncated"]
             ends["truncated" if id_[i]["TimeLimit.truncated"] else "terminal"] += 1
@@ -85,7 +72,7 @@ def test_drawn_drives_equal_random_road_wrappers_step_for_step(kwargs):
     actions = np.random.default_rng(2).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
     speeds = set()
     for t in range(steps):
-        _step_both(batched, dummy, actions[t], t)
+        step_both(batched, dummy, actions[t], t)
         speeds.update(np.round(batched.venv.core.speed, 6).tolist())
     # the sub-envs drove several drawn drives each, some continued, some new
     assert len(speeds) > 2 * n
