@@ -58,6 +58,11 @@ class FlagFilter:
                              f"{self.n_obs}; put it before wrappers that add entries")
         return spaces.Box(space.low[self.kept], space.high[self.kept], dtype=np.float32)
 
+    @property
+    def dropped(self) -> np.ndarray:
+        """Indices of the validity flags, in order."""
+        return np.setdiff1d(np.arange(self.n_obs), self.kept)
+
 
 def flag_filter(observation: str, preview_steps: int = 10,
                 actuation: str = "active") -> FlagFilter:

@@ -26,3 +26,14 @@ def write_report(out: Path, text: str, record: dict[str, Any]) -> None:
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "results.md", text)
     atomic_write_text(out / "results.json", json.dumps(record, indent=1))
+
+
+def publish_table(out: Path, title: str, command: str, about: str, table: str,
+                  record: dict[str, Any]) -> str:
+    """The report of a command that makes one table: ``# title``, the command, ``about``
+    and the table, written with ``record`` (the command added) by :func:`write_report` and
+    printed; returns its text."""
+    text = f"# {title}\n\nCommand: `{command}`\n\n{about}\n\n{table}\n"
+    write_report(out, text, {"command": command, **record})
+    print(text)
+    return text

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from experiments._cli import add_protocol_arguments, check_protocol_arguments, command_line
-from experiments._io import write_report
+from experiments._io import publish_table
 
 if TYPE_CHECKING:
     from agents.evaluate import Protocol
@@ -52,11 +52,9 @@ WINDOW_SECONDS = 5.0
 
 def flag_columns(preview_steps: int, actuation: str) -> np.ndarray:
     """Columns of the estimated observation holding the rear preview's validity flags."""
-    from road_env.observation import observation_layout
+    from agents.preview_flags import flag_filter
 
-    layout = observation_layout("estimated", preview_steps, actuation)
-    return np.array([k for k, (name, *_) in enumerate(layout)
-                     if name.startswith("rear_preview_valid_")])
+    return flag_filter("estimated", preview_steps, actuation).dropped
 
 
 def ready_flags(obs: np.ndarray, flags: np.ndarray, n_valid: np.ndarray) -> np.ndarray:
@@ -210,21 +208,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     t0 = time.time()
     rows = run(args.vehicle, args.family, classes, args.speed, args.episodes, args.seed,
                args.burn_in_seconds, args.episode_seconds)
-    command = command_line(parser, argv)
-    text = (f"# Estimated-preview agents at the start of a drive\n\n"
-            f"Command: `{command}`\n\n"
-            f"Vehicle {args.vehicle}; training-range roads (seed {args.seed}) of classes "
+    about = (f"Vehicle {args.vehicle}; training-range roads (seed {args.seed}) of classes "
             f"{', '.join(classes)} at {args.speed:g} m/s, {args.episodes} per class, no "
             f"event; each drive {args.burn_in_seconds + args.episode_seconds:g} s from its "
             f"start. Actuator force RMS [N] per {WINDOW_SECONDS:g}-s window of the drive "
             f"(both actuators; the mean over the runs, the largest run's in brackets) and "
             f"the environment's return over the last {args.episode_seconds:g} s, the mean "
-            f"over the episodes and the runs.\n\n"
-            f"{table(rows)}\n")
-    write_report(Path(args.out), text,
-                 {"command": command, "vehicle": args.vehicle, "family": args.family,
-                  "rows": rows, "seconds": round(time.time() - t0, 1)})
-    print(text)
+            f"over the episodes and the runs.")
+    publish_table(Path(args.out), "Estimated-preview agents at the start of a drive",
+                  command_line(parser, argv), about, table(rows),
+                  {"vehicle": args.vehicle, "family": args.family, "rows": rows,
+                   "seconds": round(time.time() - t0, 1)})
     return 0
 
 

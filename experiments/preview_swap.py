@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from experiments._cli import add_protocol_arguments, check_protocol_arguments, command_line
-from experiments._io import write_report
+from experiments._io import publish_table
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "agents" / "shipped"
@@ -274,20 +274,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     t0 = time.time()
     rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds, burn,
                args.warmup_seconds)
-    command = command_line(parser, argv)
-    text = (f"# Estimated-preview agents given the true preview, and no preview\n\n"
-            f"Command: `{command}`\n\n"
-            f"Vehicle {args.vehicle}; the evaluation protocol's held-out roads "
+    about = (f"Vehicle {args.vehicle}; the evaluation protocol's held-out roads "
             f"({args.episodes} episode(s) of {args.episode_seconds:g} s per cell, seed "
             f"{args.seed}; scored after {scored_after(args.warmup_seconds, burn)}); seat a_w "
             f"[m/s^2], actuator force RMS, suspension travel RMS (both "
             f"corners) and the environment's return per episode, means over the cells "
-            f"and the runs.\n\n"
-            f"{table(rows)}\n")
-    write_report(Path(args.out), text,
-                 {"command": command, "vehicle": args.vehicle, "family": args.family,
-                  "rows": rows, "seconds": round(time.time() - t0, 1)})
-    print(text)
+            f"and the runs.")
+    publish_table(Path(args.out),
+                  "Estimated-preview agents given the true preview, and no preview",
+                  command_line(parser, argv), about, table(rows),
+                  {"vehicle": args.vehicle, "family": args.family, "rows": rows,
+                   "seconds": round(time.time() - t0, 1)})
     return 0
 
 
