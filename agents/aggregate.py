@@ -13,7 +13,8 @@ of a few seeds. Here:
   (same roads): 1 is passive, 2 halves the frequency-weighted seat acceleration.
 
 :func:`interval_table` gives the interquartile mean (IQM), median and mean over runs and
-tasks with stratified-bootstrap 95 % intervals (:func:`rliable.library.get_interval_estimates`);
+tasks with stratified-bootstrap 95 % intervals (:func:`interval_estimates`, rliable's
+``get_interval_estimates`` with each family's bootstrap drawing from its own seeded stream);
 :func:`improvement_table` the probability of improvement of one family over another
 (:func:`rliable.metrics.probability_of_improvement`), with its interval;
 :func:`recovered_fraction` how much of the oracle preview's IQM gain over blind the
@@ -23,16 +24,16 @@ the three families; :func:`plot_profiles` rliable's performance profiles.
 
 from __future__ import annotations
 
-import contextlib
-import warnings
-from collections.abc import Iterator, Mapping, Sequence
+import zlib
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["task_means", "normalised_scores", "interval_table", "improvement_table",
-           "probability_of_improvement", "recovered_fraction", "plot_profiles", "REPS"]
+__all__ = ["task_means", "normalised_scores", "interval_estimates", "interval_table",
+           "improvement_table", "probability_of_improvement", "recovered_fraction",
+           "plot_profiles", "REPS"]
 
 REPS = 2000
 """Bootstrap replications of every interval."""
@@ -63,33 +64,62 @@ def normalised_scores(results: Mapping[str, dict[str, Any]], families: Mapping[s
     return {fam: np.vstack(r) for fam, r in rows.items()}
 
 
-def _state(seed: int) -> np.random.RandomState:
-    return np.random.RandomState(seed)
+def _generator(seed: int, key: str) -> np.random.Generator:
+    """The bootstrap's generator for ``key`` (a family, a pair of families): its own stream
+    of ``seed``, so that an interval depends neither on the other families of the report
+    nor on numpy's global random state."""
+    return np.random.default_rng([seed, zlib.crc32(key.encode())])
 
 
-@contextlib.contextmanager
-def _quiet_arch() -> Iterator[None]:
-    """rliable passes its seeded ``random_state`` to arch's bootstraps, which announce a
-    future change of that keyword; the draws are those of the given RandomState."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="random_state is deprecated",
-                                category=FutureWarning)
-        yield
+def _stratified_bootstraps() -> tuple[type, type]:
+    """rliable's stratified bootstraps (over runs, within each task), drawing their indices
+    from the bootstrap's own generator: rliable 1.2.0's draw them from numpy's global random
+    state whatever ``random_state`` they are given."""
+    from rliable import library as rly
+
+    class Stratified(rly.StratifiedBootstrap):
+        def update_indices(self) -> tuple[np.ndarray, ...]:
+            runs = self.generator.choice(self._num_items, self._args_shape, replace=True)
+            return (runs, *self._strata_indices)
+
+    class StratifiedIndependent(rly.StratifiedIndependentBootstrap):
+        def _get_indices(self, num_runs: int, array_shape: tuple[int, ...],
+                         strata_indices: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+            runs = self.generator.choice(num_runs, array_shape, replace=True)
+            return (runs, *strata_indices)
+
+    return Stratified, StratifiedIndependent
+
+
+def interval_estimates(scores: Mapping[str, np.ndarray | tuple[np.ndarray, ...]],
+                       func: Callable[..., Any], seed: int = 0, reps: int = REPS
+                       ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """``rliable.library.get_interval_estimates``: per key the point estimate of ``func`` and
+    its percentile 95 % interval (2, ...), a score matrix (runs, tasks) by a stratified
+    bootstrap, a tuple of them by a stratified independent bootstrap, each key drawing from
+    its own stream of ``seed``."""
+    stratified, independent = _stratified_bootstraps()
+    point: dict[str, Any] = {}
+    ci: dict[str, np.ndarray] = {}
+    for key, x in scores.items():
+        arrays = (x,) if isinstance(x, np.ndarray) else tuple(x)
+        kind = stratified if isinstance(x, np.ndarray) else independent
+        boot = kind(*arrays, seed=_generator(seed, key))
+        point[key] = func(*arrays)
+        ci[key] = boot.conf_int(func, reps=reps, size=0.95, method="percentile")
+    return point, ci
 
 
 def interval_table(scores: Mapping[str, np.ndarray], seed: int = 0, reps: int = REPS
                    ) -> list[dict[str, Any]]:
     """Per family: runs, IQM, median and mean of the normalised score with 95 % intervals."""
-    from rliable import library as rly
     from rliable import metrics
 
     def aggregates(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_median(x),
                          metrics.aggregate_mean(x)])
 
-    with _quiet_arch():
-        point, ci = rly.get_interval_estimates(dict(scores), aggregates, reps=reps,
-                                               random_state=_state(seed))
+    point, ci = interval_estimates(dict(scores), aggregates, seed, reps)
     rows = []
     for fam, x in scores.items():
         rows.append({"family": fam, "runs": int(x.shape[0]), "tasks": int(x.shape[1]),
@@ -120,15 +150,11 @@ def improvement_table(scores: Mapping[str, np.ndarray], pairs: Sequence[tuple[st
                       seed: int = 0, reps: int = REPS) -> list[dict[str, Any]]:
     """Probability that family X beats family Y on a task (ties count half), with its
     stratified-bootstrap 95 % interval, for each ``(X, Y)`` of ``pairs`` present."""
-    from rliable import library as rly
-
     present = {f"{x},{y}": (scores[x], scores[y]) for x, y in pairs
                if x in scores and y in scores}
     if not present:
         return []
-    with _quiet_arch():
-        point, ci = rly.get_interval_estimates(present, probability_of_improvement,
-                                               reps=reps, random_state=_state(seed))
+    point, ci = interval_estimates(present, probability_of_improvement, seed, reps)
     return [{"x": k.split(",")[0], "y": k.split(",")[1],
              "probability": float(np.ravel(point[k])[0]),
              "lo": float(np.ravel(ci[k])[0]), "hi": float(np.ravel(ci[k])[1])}
@@ -139,7 +165,6 @@ def recovered_fraction(blind: np.ndarray, estimated: np.ndarray, oracle: np.ndar
                        seed: int = 0, reps: int = REPS) -> dict[str, float]:
     """``(IQM(estimated) - IQM(blind)) / (IQM(oracle) - IQM(blind))`` with a 95 % interval
     from an independent stratified bootstrap of the three score matrices."""
-    from rliable import library as rly
     from rliable import metrics
 
     def fraction(b: np.ndarray, e: np.ndarray, o: np.ndarray) -> float:
@@ -147,10 +172,8 @@ def recovered_fraction(blind: np.ndarray, estimated: np.ndarray, oracle: np.ndar
         gap = metrics.aggregate_iqm(o) - ib
         return float((metrics.aggregate_iqm(e) - ib) / gap) if gap != 0 else float("nan")
 
-    with _quiet_arch():
-        boot = rly.StratifiedIndependentBootstrap(blind, estimated, oracle,
-                                                  random_state=_state(seed))
-        lo, hi = boot.conf_int(fraction, reps=reps, size=0.95, method="percentile")
+    _, ci = interval_estimates({"recovered": (blind, estimated, oracle)}, fraction, seed, reps)
+    lo, hi = ci["recovered"]
     return {"fraction": fraction(blind, estimated, oracle), "lo": float(lo[0]),
             "hi": float(hi[0]), "oracle_gain": float(metrics.aggregate_iqm(oracle)
                                                      - metrics.aggregate_iqm(blind))}
@@ -164,7 +187,6 @@ def plot_profiles(scores: Mapping[str, np.ndarray], path: Path, seed: int = 0,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from rliable import library as rly
     from rliable import plot_utils
 
     top = max(float(np.nanmax(x)) for x in scores.values())
@@ -174,9 +196,7 @@ def plot_profiles(scores: Mapping[str, np.ndarray], path: Path, seed: int = 0,
         # rliable's score distribution: the fraction of runs x tasks above each tau
         return np.array([np.mean(x > t) for t in taus])
 
-    with _quiet_arch():
-        profiles, cis = rly.get_interval_estimates(dict(scores), profile, reps=reps,
-                                                   random_state=_state(seed))
+    profiles, cis = interval_estimates(dict(scores), profile, seed, reps)
     fig, ax = plt.subplots(figsize=(7, 4))
     # rliable's palette has 10 colours: the families after the tenth are dashed, then dotted
     styles = {name: ("solid", "dashed", "dotted")[(k // 10) % 3]

@@ -43,6 +43,31 @@ def test_iqm_interval_and_improvement_on_known_scores():
     assert [(r["x"], r["probability"]) for r in poi] == [("high", 1.0), ("low", 0.0)]
 
 
+def test_an_interval_does_not_depend_on_the_other_families_of_the_report():
+    rng = np.random.default_rng(2)
+    a, b, c = (rng.uniform(1.0, 3.0, (5, 12)) for _ in range(3))
+    alone = interval_table({"a": a}, reps=200)[0]
+    beside = {r["family"]: r for r in interval_table({"c": c, "a": a, "b": b}, reps=200)}
+    assert beside["a"] == alone
+    assert beside["b"]["iqm_lo"] != alone["iqm_lo"]  # another family, another stream
+    one = improvement_table({"a": a, "b": b}, [("a", "b")], reps=200)
+    many = improvement_table({"a": a, "b": b, "c": c}, [("c", "b"), ("a", "b"), ("c", "a")],
+                             reps=200)
+    assert many[1] == one[0]
+
+
+def test_intervals_do_not_depend_on_numpys_global_random_state():
+    rng = np.random.default_rng(4)
+    a, b = rng.uniform(1.0, 3.0, (5, 12)), rng.uniform(1.0, 3.0, (4, 12))
+    runs = []
+    for global_seed in (1, 2):
+        np.random.seed(global_seed)  # noqa: NPY002 (the legacy global state is the subject)
+        runs.append((interval_table({"a": a}, reps=200),
+                     improvement_table({"a": a, "b": b}, [("a", "b")], reps=200),
+                     recovered_fraction(b, a, a + 1.0, reps=200)))
+    assert runs[0] == runs[1]
+
+
 def test_recovered_fraction_is_zero_for_blind_and_one_for_oracle():
     rng = np.random.default_rng(1)
     blind = rng.uniform(1.0, 2.0, (5, 10))
