@@ -44,8 +44,9 @@ Metrics per episode (from the true state at each control step):
 
 Statistics (:mod:`agents.statistics`): per controller and cell the mean and 95 %
 confidence half-width over the K episodes; paired changes (same road) against passive and
-the best classical controller with at most the same information. Tables and files:
-:mod:`agents.report`; plots: :mod:`agents.plots`.
+the best classical controller with at most the same information; across training seeds
+(rliable) the vehicle's benchmark recipe (:mod:`agents.benchmark`; ``--benchmark``) first,
+then every family. Tables and files: :mod:`agents.report`; plots: :mod:`agents.plots`.
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ from typing import Any
 import numpy as np
 
 from agents.baselines import CONTROLLERS, SEMI_ACTIVE_CONTROLLERS, make_controller
+from agents.benchmark import BENCHMARK_RECIPES, benchmark_recipe
 from agents.report import format_table, write_results
 from agents.statistics import compare, summarise
 from agents.sweep import expand_sweeps
@@ -427,21 +429,38 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--noise-free", action="store_true",
                         help="exact sensors and speed (default: the registered id's "
                              "measurement, sensor noise x1 and the odometry-like speed)")
+    parser.add_argument("--benchmark", default=None,
+                        help="the recipe whose families the report puts first, beside the "
+                             "classical controllers (default: the vehicle's benchmark "
+                             "recipe, agents.benchmark.BENCHMARK_RECIPES; \"none\": no such "
+                             "section)")
+    parser.add_argument("--benchmark-only", action="store_true",
+                        help="evaluate the classical controllers and the benchmark recipe's "
+                             "agents only (not the ablations)")
     parser.add_argument("--no-plots", action="store_true")
     return parser
 
 
-def default_controllers(actuation: str = "active", vehicle: str = "paper") -> list[str]:
+def default_controllers(actuation: str = "active", vehicle: str = "paper",
+                        recipe: str | None = None) -> list[str]:
     """Classical controllers plus every agent shipped for ``vehicle``
-    (``agents/shipped/<vehicle>/``); the semi-active controllers for
-    ``actuation="semi_active"``."""
+    (``agents/shipped/<vehicle>/``), or with ``recipe`` only the agents of that recipe's
+    families (:func:`agents.report.learned_families`: a mode it has no agents of from the
+    recipe it varies); the semi-active controllers for ``actuation="semi_active"``."""
+    from agents.report import learned_families
+
     if actuation == "semi_active":
         return list(SEMI_ACTIVE_CONTROLLERS)
-    names = list(DEFAULT_CONTROLLERS)
-    for p in sorted((SHIPPED_DIR / vehicle).glob("*")):
-        if (p / "config.json").exists():
-            names.append(p.name)
-    return names
+    agents = [p.name for p in sorted((SHIPPED_DIR / vehicle).glob("*"))
+              if (p / "config.json").exists()]
+    if recipe is not None:
+        families = learned_families(sorted({a.rpartition("-s")[0] for a in agents}))
+        if recipe not in families:
+            raise ValueError(f"recipe {recipe!r} has no agents shipped for {vehicle!r}; "
+                             f"allowed: {sorted(families)}")
+        keep = set(families[recipe].values())
+        agents = [a for a in agents if a.rpartition("-s")[0] in keep]
+    return list(DEFAULT_CONTROLLERS) + agents
 
 
 def protocol_from_args(args: argparse.Namespace) -> Protocol:
@@ -479,10 +498,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         protocol = protocol_from_args(args)
+        if args.benchmark_only and (args.controllers or args.benchmark == "none"):
+            raise ValueError("--benchmark-only evaluates the benchmark recipe's agents: it "
+                             "takes no --controllers and no --benchmark none")
+        only = None
+        if args.benchmark_only:
+            only = args.benchmark or benchmark_recipe(protocol.vehicle)
+            if only is None:
+                raise ValueError(f"--benchmark-only: vehicle {protocol.vehicle!r} has no "
+                                 f"benchmark recipe; allowed vehicles: "
+                                 f"{sorted(BENCHMARK_RECIPES)}")
         names = (args.controllers.split(",") if args.controllers
-                 else default_controllers(protocol.env_kwargs["actuation"], protocol.vehicle))
+                 else default_controllers(protocol.env_kwargs["actuation"], protocol.vehicle,
+                                          only))
         names = expand_sweeps(names, args.vehicle)  # a sweep's --storage: its finished trials
         controllers = resolve_controllers(names, protocol.env_kwargs, protocol.vehicle)
+        benchmark = (benchmark_recipe(protocol.vehicle) if args.benchmark is None
+                     else None if args.benchmark == "none" else args.benchmark)
+        recipes = {getattr(c, "family", "").rpartition("-")[0] for c in controllers.values()}
+        if args.benchmark not in (None, "none") and benchmark not in recipes:
+            raise ValueError(f"--benchmark {benchmark!r} is not the recipe of any agent "
+                             f"evaluated; allowed: {sorted(r for r in recipes if r)} or "
+                             "\"none\"")
         skipped = [n for n in names if n.strip() and n.strip() not in controllers
                    and Path(n.strip()).name not in controllers]
         if skipped:
@@ -493,7 +530,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv_list = list(sys.argv[1:] if argv is None else argv)
     command = "python -m agents.evaluate " + " ".join(argv_list)
     table = write_results(results, protocol, Path(args.out), command=command,
-                          plots=not args.no_plots)
+                          plots=not args.no_plots, benchmark=benchmark)
     print(table)
     extra = "" if args.no_plots else " and the plots"
     print(f"wrote {Path(args.out) / 'results.csv'}, results.md{extra}")

@@ -1,8 +1,10 @@
 """Reports of the evaluation: the markdown tables and the files of an evaluation run.
 
 :func:`write_results` writes ``results.csv`` (per controller and cell), ``changes.csv``
-(paired changes), ``results.md`` (the tables of :func:`format_table`, the per-cell table
-and the plots of :mod:`agents.plots`), each atomically.
+(paired changes), ``scores.csv`` (normalised scores), ``results.md`` (the tables of
+:func:`format_table`; the across-seeds statistics of :func:`seeds_section`, the benchmark
+recipe's families first; the per-cell table and the plots of :mod:`agents.plots`), each
+atomically.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ if TYPE_CHECKING:
     from agents.evaluate import Protocol
 
 __all__ = ["format_table", "write_results", "seeds_section", "learned_families",
-           "own_return_lines", "recovery_lines", "three_digits"]
+           "own_return_lines", "damper_verdict", "recovery_lines", "three_digits"]
 
 _LEARNED = ("sac", "td3", "ppo")
 _MODES = ("blind", "estimated", "ica", "oracle_rear", "oracle")
@@ -91,24 +93,23 @@ def recovery_lines(learned: dict[str, dict[str, str]], scores: dict[str, np.ndar
 
 
 def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: Path,
-                  plots: bool = True) -> str:
+                  plots: bool = True, benchmark: str | None = None) -> str:
     """The markdown of the across-seeds statistics (:mod:`agents.aggregate`), with
-    ``scores.csv`` (every run's normalised score per task) and the performance profiles
-    (``profiles.png``); "" without a passive reference."""
-    from agents.aggregate import (
-        improvement_table,
-        interval_table,
-        normalised_scores,
-        plot_profiles,
-        task_means,
-    )
+    ``scores.csv`` (every run's normalised score per task) and the performance profiles;
+    "" without a passive reference.
+
+    With ``benchmark`` (a recipe, :mod:`agents.benchmark`) among the learned families, its
+    families and the classical controllers come first, in a section of their own
+    (``profiles.png``), and every family after them (``profiles_all.png``); else every
+    family (``profiles.png``). Each family's and each pair's interval is its own bootstrap
+    stream, so the benchmark's numbers are those of the full tables."""
+    from agents.aggregate import normalised_scores, task_means
 
     if "passive" not in results:
         return ""
     n_tasks = len(protocol.cells())
     families = {k: r.get("family", k) for k, r in results.items()}
     scores = normalised_scores(results, families, n_tasks)
-    table = interval_table({f: x for f, x in scores.items() if f != "passive"}, protocol.seed)
     cells = protocol.cells()
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
@@ -121,8 +122,42 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
         for t, (c, v, e) in enumerate(cells):
             writer.writerow([label, families[label], c, v, e, ref[t] / aw[t], ret[t]])
     write_text_atomic(out / "scores.csv", buf.getvalue())
-    lines = ["## Across training seeds (rliable)", "",
-             "Normalised score per task (cell) = passive seat a_w / the run's seat a_w; "
+    learned = learned_families(list(scores))
+    lines: list[str] = []
+    profile = "profiles.png"
+    if benchmark is not None and benchmark in learned:
+        modes = learned[benchmark]
+        keep = set(modes.values()) | {f for f in scores if _learned(f) is None}
+        borrowed = sorted(f for f in modes.values() if _learned(f)[0] != benchmark)
+        lines += [f"## The benchmark: `{benchmark}`", "",
+                  f"The benchmark recipe's learned families ({', '.join(modes.values())}) "
+                  "beside the classical controllers"
+                  + (f"; {', '.join(borrowed)} from the recipe it varies (it has no agents "
+                     "of that mode)" if borrowed else "")
+                  + ". Every other shipped family is an ablation: the next section holds "
+                  "every family.", ""]
+        lines += _statistics_lines({k: r for k, r in results.items() if families[k] in keep},
+                                   {f: x for f, x in scores.items() if f in keep},
+                                   {benchmark: modes}, protocol, out, plots, profile)
+        lines += ["", damper_verdict(results, families, keep, cells, list(protocol.classes),
+                                     n_tasks), ""]
+        profile = "profiles_all.png"
+    lines += ["## Across training seeds (rliable): every family", ""]
+    lines += _statistics_lines(results, scores, learned, protocol, out, plots, profile)
+    return "\n".join(lines) + "\n"
+
+
+def _statistics_lines(results: dict[str, dict[str, Any]], scores: dict[str, np.ndarray],
+                      learned: dict[str, dict[str, str]], protocol: Protocol, out: Path,
+                      plots: bool, profile: str) -> list[str]:
+    """IQM table, probabilities of improvement, recovered fractions, the own-return table
+    and the performance profiles (to ``out / profile``) of the families in ``scores``."""
+    from agents.aggregate import improvement_table, interval_table, plot_profiles
+
+    n_tasks = len(protocol.cells())
+    families = {k: r.get("family", k) for k, r in results.items()}
+    table = interval_table({f: x for f, x in scores.items() if f != "passive"}, protocol.seed)
+    lines = ["Normalised score per task (cell) = passive seat a_w / the run's seat a_w; "
              "interquartile mean (IQM), median and mean over runs x tasks with "
              "stratified-bootstrap 95 % intervals (Agarwal et al. 2021). A classical "
              "controller is one deterministic run: its interval is the spread over tasks "
@@ -131,7 +166,6 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
     for r in sorted(table, key=lambda r: -r["iqm"]):
         lines.append(f"| {r['family']} | {r['runs']} | {_interval(r, 'iqm')} | "
                      f"{_interval(r, 'median')} | {_interval(r, 'mean')} |")
-    learned = learned_families(list(scores))
     pairs = [(m[x], m["blind"]) for m in learned.values()
              for x in ("estimated", "ica", "oracle_rear", "oracle") if x in m and "blind" in m]
     pairs += [(m["estimated"], m[y]) for m in learned.values() for y in ("oracle_rear", "oracle")
@@ -143,20 +177,20 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
         lines += [f"| {r['x']} | {r['y']} | {r['probability']:.2f} [{r['lo']:.2f}, "
                   f"{r['hi']:.2f}] |" for r in poi]
     lines += recovery_lines(learned, scores, poi, protocol.seed)
-    lines += own_return_lines(results, families, cells, list(protocol.classes), n_tasks)
+    lines += own_return_lines(results, families, protocol.cells(), list(protocol.classes),
+                              n_tasks)
     if plots:
         plot_profiles({f: x for f, x in scores.items() if f != "passive"},
-                      out / "profiles.png", protocol.seed)
-        lines += ["", "![performance profiles](profiles.png)"]
-    return "\n".join(lines) + "\n"
+                      out / profile, protocol.seed)
+        lines += ["", f"![performance profiles]({profile})"]
+    return lines
 
 
-def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str],
-                     cells: list[tuple], classes: list[str], n_tasks: int) -> list[str]:
-    """The table of the environment's own return per road class: per run, the mean return
-    over the class's cells; per family, the interquartile mean of its runs (rliable's
-    ``aggregate_iqm``: the middle half, for five runs the middle three) and their mean. A
-    learned family is marked where its IQM does not beat the tuned added damper's return."""
+def _class_returns(results: dict[str, dict[str, Any]], families: dict[str, str],
+                   cells: list[tuple], classes: list[str], n_tasks: int
+                   ) -> tuple[dict[str, dict[str, tuple[float, float]]], dict[str, int]]:
+    """Per family and road class, the IQM and mean over its runs of each run's mean return
+    over the class's cells; and each family's number of runs."""
     from rliable import metrics
 
     from agents.aggregate import task_means
@@ -172,6 +206,35 @@ def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str
             values = np.array([r[cols].mean() for r in runs])
             per_class[f][c] = (float(metrics.aggregate_iqm(values[:, None])),
                                float(values.mean()))
+    return per_class, {f: len(runs) for f, runs in by_family.items()}
+
+
+def damper_verdict(results: dict[str, dict[str, Any]], families: dict[str, str],
+                   keep: set[str], cells: list[tuple], classes: list[str], n_tasks: int) -> str:
+    """Whether every learned family of ``keep`` beats the tuned added damper's return (its
+    IQM over runs) on every road class, naming each family and class where it does not."""
+    per_class, _ = _class_returns(results, families, cells, classes, n_tasks)
+    damper = per_class.get("added-damping")
+    learned = sorted(f for f in keep if _learned(f) is not None and f in per_class)
+    if damper is None or not learned:
+        return ""
+    misses = [f"{f} on class {c} ({three_digits(per_class[f][c][0])} against "
+              f"{three_digits(damper[c][0])})" for f in learned for c in classes
+              if not per_class[f][c][0] > damper[c][0]]
+    if not misses:
+        return (f"Every learned family here ({len(learned)}) beats the tuned added damper on "
+                f"the environment's own return on every road class ({', '.join(classes)}).")
+    return ("Not every learned family here beats the tuned added damper on the environment's "
+            "own return: " + "; ".join(misses) + ".")
+
+
+def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str],
+                     cells: list[tuple], classes: list[str], n_tasks: int) -> list[str]:
+    """The table of the environment's own return per road class: per run, the mean return
+    over the class's cells; per family, the interquartile mean of its runs (rliable's
+    ``aggregate_iqm``: the middle half, for five runs the middle three) and their mean. A
+    learned family is marked where its IQM does not beat the tuned added damper's return."""
+    per_class, runs = _class_returns(results, families, cells, classes, n_tasks)
     damper = per_class.get("added-damping")
     lines = ["", "The environment's own return per 10 s episode: per run the mean over each "
              "class's cells, per family the interquartile mean (IQM) of its runs and, in "
@@ -183,13 +246,13 @@ def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str
         cols = []
         for c in classes:
             iqm, mean = vals[c]
-            text = (three_digits(iqm) if len(by_family[f]) == 1
+            text = (three_digits(iqm) if runs[f] == 1
                     else f"{three_digits(iqm)} ({three_digits(mean)})")
             if (damper is not None and _learned(f) is not None
                     and not iqm > damper[c][0]):
                 text += " (below added-damping)"
             cols.append(text)
-        lines.append(f"| {f} | {len(by_family[f])} | " + " | ".join(cols) + " |")
+        lines.append(f"| {f} | {runs[f]} | " + " | ".join(cols) + " |")
     return lines
 
 
@@ -277,8 +340,10 @@ def _cell_table(rows: list[dict[str, Any]]) -> str:
 
 
 def write_results(results: dict[str, dict[str, Any]], protocol: Protocol, out: Path,
-                  command: str = "", plots: bool = True) -> str:
-    """Write results.csv, summary.csv, results.md and the plots atomically; returns the table."""
+                  command: str = "", plots: bool = True, benchmark: str | None = None) -> str:
+    """Write results.csv, changes.csv, scores.csv, results.md and the plots atomically
+    (``benchmark``: the recipe of :func:`seeds_section`'s first section); returns the
+    table."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = summarise(results, protocol)
@@ -298,7 +363,7 @@ def write_results(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
     md = ["# Evaluation results", ""]
     if command:
         md += ["Command:", "", f"    {command}", ""]
-    seeds_md = seeds_section(results, protocol, out, plots=plots)
+    seeds_md = seeds_section(results, protocol, out, plots=plots, benchmark=benchmark)
     md += [table, seeds_md, "## Per cell", "", _cell_table(rows)]
     if plots:
         from agents.plots import plot_results

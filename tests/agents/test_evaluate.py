@@ -48,6 +48,8 @@ def test_semi_active_controllers_on_randomised_vehicles(tmp_path, capsys):
     (["--speeds", "100"], "out of range"),
     (["--events", "crater"], "event 'crater'"),
     (["--episodes", "0"], "--episodes"),
+    (["--benchmark", "ppo_nosuch"], "--benchmark 'ppo_nosuch' is not the recipe of any agent"),
+    (["--benchmark-only"], "--benchmark-only evaluates the benchmark recipe's agents"),
 ])
 def test_bad_input_errors_before_work(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as exc:
@@ -174,3 +176,19 @@ def test_the_command_starts_from_rest_or_after_the_registered_warm_up(tmp_path, 
     with pytest.raises(ValueError, match="Protocol.warmup_seconds, not env_kwargs"):
         rollout(make_controller("passive"),
                 Protocol(episodes=1, episode_seconds=0.1, env_kwargs={"warmup_seconds": 1.0}))
+
+
+def test_benchmark_only_lists_the_classical_controllers_and_the_benchmark_recipes_agents():
+    from agents.benchmark import benchmark_recipe
+    from agents.evaluate import DEFAULT_CONTROLLERS, default_controllers
+
+    names = default_controllers("active", "passenger_car_25ms",
+                                benchmark_recipe("passenger_car_25ms"))
+    agents = names[len(DEFAULT_CONTROLLERS):]
+    assert names[:len(DEFAULT_CONTROLLERS)] == list(DEFAULT_CONTROLLERS)
+    assert sorted({a.rpartition("-s")[0] for a in agents}) == [
+        "ppo_linear_comfort-blind", "ppo_linear_comfort_no_flags-estimated",
+        "ppo_linear_comfort_no_flags-oracle", "ppo_linear_comfort_no_flags-oracle_rear"]
+    assert len(agents) == 20
+    with pytest.raises(ValueError, match="recipe 'ppo_nosuch' has no agents shipped"):
+        default_controllers("active", "paper", "ppo_nosuch")

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from agents.aggregate import improvement_table
-from agents.report import learned_families, own_return_lines, recovery_lines
+from agents.report import (
+    damper_verdict,
+    learned_families,
+    own_return_lines,
+    recovery_lines,
+    seeds_section,
+)
 
 
 def test_the_recovered_fraction_is_stated_only_against_a_reference_that_beats_blind():
@@ -52,3 +58,62 @@ def test_the_own_return_table_judges_a_family_by_the_iqm_of_its_runs():
     assert rows["ppo-estimated"] == ("| ppo-estimated | 5 | -4.00 (-3.40) (below added-damping) | "
                                      "-30.0 (-30.0) |")
     assert rows["added-damping"] == "| added-damping | 1 | -3.50 | -40.0 |"
+
+
+def test_the_damper_verdict_names_each_family_and_class_it_misses():
+    cells = [("A", 10.0, "none"), ("C", 10.0, "none")]
+    results = {"passive": _run([-9.0, -90.0]), "added-damping": _run([-3.0, -40.0]),
+               "skyhook": _run([-9.0, -90.0])}  # classical: never judged
+    for seed in range(3):
+        results[f"ppo-blind-s{seed}"] = _run([-2.0, -30.0])
+        results[f"ppo-estimated-s{seed}"] = _run([-4.0, -30.0])
+    families = {k: k.rsplit("-s", 1)[0] if k.startswith("ppo") else k for k in results}
+    verdict = damper_verdict(results, families, {"ppo-blind", "skyhook"}, cells, ["A", "C"], 2)
+    assert verdict.startswith("Every learned family here (1) beats the tuned added damper")
+    verdict = damper_verdict(results, families, set(families.values()), cells, ["A", "C"], 2)
+    assert verdict.endswith("own return: ppo-estimated on class A (-4.00 against -3.00).")
+
+
+class _Protocol:
+    """The protocol's parts that the across-seeds section reads."""
+
+    seed = 0
+    classes = ("A", "C")
+
+    @staticmethod
+    def cells() -> list[tuple[str, float, str]]:
+        return [("A", 10.0, "none"), ("C", 10.0, "none")]
+
+
+def _scored(aw: list[float], ret: list[float]) -> dict:
+    return {"metrics": {"seat_a_w": np.asarray(aw), "return": np.asarray(ret)},
+            "cell": np.arange(len(aw))}
+
+
+def test_the_benchmark_section_holds_its_recipe_and_the_classical_controllers(tmp_path):
+    """The benchmark's section: its recipe's families (a mode it lacks from the recipe it
+    varies) and the classical controllers, with numbers equal to the full section's."""
+    rng = np.random.default_rng(0)
+    results = {"passive": _scored([1.0, 2.0], [-9.0, -90.0]),
+               "added-damping": _scored([0.8, 1.5], [-3.0, -40.0])}
+    for recipe, modes in (("ppo", ("blind", "estimated")), ("ppo_x", ("estimated",)),
+                          ("ppo_y", ("oracle",))):
+        for mode in modes:
+            for seed in range(3):
+                aw = rng.uniform(0.3, 0.6, 2)
+                results[f"{recipe}-{mode}-s{seed}"] = {**_scored(aw, [-2.0, -30.0]),
+                                                     "family": f"{recipe}-{mode}"}
+    md = seeds_section(results, _Protocol(), tmp_path, plots=False, benchmark="ppo_x")
+    bench, full = md.split("## Across training seeds (rliable): every family")
+    assert bench.startswith("## The benchmark: `ppo_x`")
+    assert "ppo-blind from the recipe it varies" in bench
+    rows = [r for r in bench.splitlines() if r.startswith("| ") and "---" not in r]
+    assert {r.split(" | ")[0][2:] for r in rows if "runs" not in r and "P(X" not in r
+            and not r.startswith("| X ")} >= {"ppo_x-estimated", "ppo-blind", "added-damping"}
+    assert "ppo_y-oracle" not in bench and "ppo-estimated |" not in bench
+    assert "ppo_y-oracle" in full
+    iqm_rows = [r for r in bench.splitlines() if r.startswith("| ppo_x-estimated | 3 |")]
+    assert iqm_rows and iqm_rows[0] in full  # the same interval in both sections
+    assert "Every learned family here (2) beats the tuned added damper" in bench
+    assert seeds_section(results, _Protocol(), tmp_path, plots=False).startswith(
+        "## Across training seeds (rliable): every family")
