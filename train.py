@@ -2,8 +2,8 @@
 
 ``python train.py`` trains PPO on the blind observation with the recipe of
 ``hyperparams/ppo.yml`` (rl-zoo3's format, :mod:`agents.hyperparams`), then prints the
-comparison table against the classical controllers and the shipped agents on a short
-evaluation protocol. ``--algo`` picks the algorithm and its recipe, ``--hyperparams`` another
+comparison table against the classical controllers and the shipped agents of the
+vehicle's benchmark recipe (:mod:`agents.benchmark`) on a short evaluation protocol. ``--algo`` picks the algorithm and its recipe, ``--hyperparams`` another
 file; the command line overrides the recipe's ``n_envs`` (``--n-envs``), ``n_timesteps``
 (``--timesteps``), ``net_arch`` (``--net-arch``) and any algorithm argument
 (``--algo-kwargs``), checked as the file is.
@@ -554,7 +554,9 @@ def train(cfg: dict[str, Any], out: Path, resume: bool, progress: bool,
 
 
 def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
-    """Evaluate the trained agent (and the classical controllers and shipped agents)."""
+    """Evaluate the trained agent (and the classical controllers and the shipped agents of
+    the vehicle's benchmark recipe, every shipped agent for a vehicle without one)."""
+    from agents.benchmark import benchmark_recipe
     from agents.evaluate import (
         EVALUATION_BURN_IN_SECONDS,
         Protocol,
@@ -568,8 +570,10 @@ def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
     env = {k: v for k, v in cfg["env_kwargs"].items()  # the run's actuation and vehicles
            if k in ("actuation", "params_distribution") and v is not None}
     env.update(vehicle_settings(vehicle))
+    recipe = benchmark_recipe(vehicle) if env.get("actuation", "active") == "active" else None
     controllers = resolve_controllers(default_controllers(env.get("actuation", "active"),
-                                                          vehicle), env, vehicle) if compare else {}
+                                                          vehicle, recipe),
+                                      env, vehicle) if compare else {}
     agent = resolve_controllers([str(out)], env, vehicle)
     controllers = {**controllers, **{f"this run ({k})": v for k, v in agent.items()}}
     protocol = Protocol(episodes=cfg["final_eval_episodes"], seed=cfg["eval_seed"],
@@ -579,7 +583,8 @@ def final_evaluation(out: Path, cfg: dict[str, Any], compare: bool) -> str:
     results = evaluate(controllers, protocol)
     cmd = (f"python -m agents.evaluate --controllers {','.join(n for n in controllers)} "
            f"--episodes {protocol.episodes} --seed {protocol.seed}")
-    return write_results(results, protocol, out / "eval", command=cmd)
+    return write_results(results, protocol, out / "eval", command=cmd,
+                         benchmark=recipe if compare else None)
 
 
 def main(argv: list[str] | None = None) -> int:

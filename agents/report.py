@@ -134,13 +134,15 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
                   "beside the classical controllers"
                   + (f"; {', '.join(borrowed)} from the recipe it varies (it has no agents "
                      "of that mode)" if borrowed else "")
-                  + ". Every other shipped family is an ablation: the next section holds "
-                  "every family.", ""]
+                  + (". Every other shipped family is an ablation: the next section holds "
+                     "every family." if set(scores) - keep else "."), ""]
         lines += _statistics_lines({k: r for k, r in results.items() if families[k] in keep},
                                    {f: x for f, x in scores.items() if f in keep},
                                    {benchmark: modes}, protocol, out, plots, profile)
         lines += ["", damper_verdict(results, families, keep, cells, list(protocol.classes),
                                      n_tasks), ""]
+        if not set(scores) - keep:
+            return "\n".join(lines) + "\n"
         profile = "profiles_all.png"
     lines += ["## Across training seeds (rliable): every family", ""]
     lines += _statistics_lines(results, scores, learned, protocol, out, plots, profile)

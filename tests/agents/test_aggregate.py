@@ -121,3 +121,32 @@ def test_a_preview_agent_is_paired_with_the_blind_agent_of_its_recipe_and_seed()
     assert blind_references(results, "ppo_lin-estimated-s1") == ["ppo-blind-s1"]
     assert blind_references(results, "td3_hp-estimated-s1") == [
         "ppo-blind-s0", "ppo-blind-s1", "ppo_linear-blind-s1"]
+
+
+def test_the_bootstraps_are_rliables_with_their_own_random_state():
+    """Given the random state rliable draws from (numpy's global one), the bootstraps of
+    agents.aggregate draw the same resamples and give rliable's intervals to the bit."""
+    import warnings
+
+    from rliable import library as rly
+    from rliable import metrics
+
+    from agents.aggregate import _stratified_bootstraps
+
+    stratified, independent = _stratified_bootstraps()
+    rng = np.random.default_rng(5)
+    x, y = rng.uniform(1.0, 3.0, (5, 9)), rng.uniform(1.0, 3.0, (3, 9))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        np.random.seed(7)  # noqa: NPY002 (the state rliable's bootstraps draw from)
+        _, ref = rly.get_interval_estimates({"x": x, "xy": (x, y)}, lambda *a: np.array(
+            [metrics.aggregate_iqm(a[0]) - (metrics.aggregate_iqm(a[1]) if len(a) > 1 else 0)]),
+            reps=100)
+    own = np.random.RandomState(7)
+    got_x = stratified(x, seed=own).conf_int(
+        lambda a: np.array([metrics.aggregate_iqm(a)]), reps=100, method="percentile")
+    got_xy = independent(x, y, seed=own).conf_int(
+        lambda a, b: np.array([metrics.aggregate_iqm(a) - metrics.aggregate_iqm(b)]), reps=100,
+        method="percentile")
+    np.testing.assert_array_equal(got_x, ref["x"])
+    np.testing.assert_array_equal(got_xy, ref["xy"])

@@ -117,3 +117,6 @@ def test_the_benchmark_section_holds_its_recipe_and_the_classical_controllers(tm
     assert "Every learned family here (2) beats the tuned added damper" in bench
     assert seeds_section(results, _Protocol(), tmp_path, plots=False).startswith(
         "## Across training seeds (rliable): every family")
+    only = {k: r for k, r in results.items() if not k.startswith(("ppo-estimated", "ppo_y"))}
+    md = seeds_section(only, _Protocol(), tmp_path, plots=False, benchmark="ppo_x")
+    assert "every family" not in md and md.startswith("## The benchmark: `ppo_x`")
