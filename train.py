@@ -3,8 +3,9 @@
 ``python train.py`` trains PPO on the blind observation with the recipe of
 ``hyperparams/ppo.yml`` (rl-zoo3's format, :mod:`agents.hyperparams`), then prints the
 comparison table against the classical controllers and the shipped agents of the
-vehicle's benchmark recipe (:mod:`agents.benchmark`) on a short evaluation protocol. ``--algo`` picks the algorithm and its recipe, ``--hyperparams`` another
-file; the command line overrides the recipe's ``n_envs`` (``--n-envs``), ``n_timesteps``
+vehicle's benchmark recipe (:mod:`agents.benchmark`) on a short evaluation protocol.
+``--algo`` picks the algorithm and its recipe, ``--hyperparams`` another file; the command
+line overrides the recipe's ``n_envs`` (``--n-envs``), ``n_timesteps``
 (``--timesteps``), ``net_arch`` (``--net-arch``) and any algorithm argument
 (``--algo-kwargs``), checked as the file is.
 

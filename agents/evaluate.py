@@ -68,8 +68,10 @@ from agents.statistics import compare, summarise
 from agents.sweep import expand_sweeps
 from agents.training import (
     VEHICLES,
+    TrainedAgent,
     evaluation_seeds,
     load_agent,
+    one_torch_thread,
     parse_events,
     parse_road_classes,
     parse_speeds,
@@ -526,6 +528,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"note: {skipped} listed under other labels", file=sys.stderr)
     except (ValueError, NotImplementedError) as exc:
         parser.error(str(exc))
+    if any(isinstance(c, TrainedAgent) for c in controllers.values()):
+        one_torch_thread()
     results = evaluate(controllers, protocol)
     argv_list = list(sys.argv[1:] if argv is None else argv)
     command = "python -m agents.evaluate " + " ".join(argv_list)

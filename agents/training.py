@@ -65,6 +65,7 @@ __all__ = [
     "run_family",
     "TrainedAgent",
     "load_agent",
+    "one_torch_thread",
     "library_versions",
     "write_json_atomic",
     "write_bytes_atomic",
@@ -639,6 +640,17 @@ def _mean_action_path(policy: Any) -> bool:
 def load_agent(path: str | Path) -> TrainedAgent:
     """:class:`TrainedAgent` from a directory written by ``train.py``."""
     return TrainedAgent(path)
+
+
+def one_torch_thread() -> None:
+    """Run torch on one thread, as training does (``torch_threads``), for the policies'
+    forward passes of an evaluation: over a batch of a few hundred cars a pass is a small
+    matrix product, and torch's thread pool costs more than it shares, several times more
+    beside another process (one agent over the evaluation protocol's 135 drives, two
+    processes on two cores: 7.5 s on one thread, 21.6 s on two)."""
+    import torch
+
+    torch.set_num_threads(1)
 
 
 # ---------------------------------------------------------------------- files

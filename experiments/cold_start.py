@@ -175,7 +175,7 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line."""
     from agents.evaluate import EVALUATION_BURN_IN_SECONDS
-    from agents.training import parse_road_classes
+    from agents.training import one_torch_thread, parse_road_classes
 
     parser = argparse.ArgumentParser(prog="python -m experiments.cold_start",
                                      description=__doc__.split("\n\n")[0])
@@ -205,6 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not list((SHIPPED / args.vehicle).glob(f"{args.family}-estimated-s*")):
         parser.error(f"--family {args.family!r}: no shipped {args.family}-estimated-s* "
                      f"agents for {args.vehicle}")
+    one_torch_thread()
     t0 = time.time()
     rows = run(args.vehicle, args.family, classes, args.speed, args.episodes, args.seed,
                args.burn_in_seconds, args.episode_seconds)

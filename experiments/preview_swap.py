@@ -258,6 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from agents.evaluate import EVALUATION_BURN_IN_SECONDS
     from agents.report import scored_after
+    from agents.training import one_torch_thread
 
     check_protocol_arguments(parser, args)
     for name in ("burn_in_seconds", "warmup_seconds"):
@@ -271,6 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                          + ("" if mode == "estimated" else
                             ", nor of a recipe it varies (<recipe>_<variant>)"))
     burn = EVALUATION_BURN_IN_SECONDS if args.burn_in_seconds is None else args.burn_in_seconds
+    one_torch_thread()
     t0 = time.time()
     rows = run(args.vehicle, args.family, args.episodes, args.seed, args.episode_seconds, burn,
                args.warmup_seconds)
