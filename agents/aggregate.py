@@ -74,21 +74,27 @@ def _generator(seed: int, key: str) -> np.random.Generator:
 def _stratified_bootstraps() -> tuple[type, type]:
     """rliable's stratified bootstraps (over runs, within each task), drawing their indices
     from the bootstrap's own generator: rliable 1.2.0's draw them from numpy's global random
-    state whatever ``random_state`` they are given."""
+    state whatever ``random_state`` they are given. Runs are resampled within tasks only
+    (rliable's default, ``task_bootstrap=False``)."""
     from rliable import library as rly
 
-    class Stratified(rly.StratifiedBootstrap):
+    class OwnStreamStratifiedBootstrap(rly.StratifiedBootstrap):
+        def __init__(self, *args: np.ndarray, **kwargs: Any) -> None:
+            if kwargs.get("task_bootstrap"):
+                raise ValueError("task_bootstrap=True: only runs are resampled here")
+            super().__init__(*args, **kwargs)
+
         def update_indices(self) -> tuple[np.ndarray, ...]:
             runs = self.generator.choice(self._num_items, self._args_shape, replace=True)
             return (runs, *self._strata_indices)
 
-    class StratifiedIndependent(rly.StratifiedIndependentBootstrap):
+    class OwnStreamStratifiedIndependentBootstrap(rly.StratifiedIndependentBootstrap):
         def _get_indices(self, num_runs: int, array_shape: tuple[int, ...],
                          strata_indices: list[np.ndarray]) -> tuple[np.ndarray, ...]:
             runs = self.generator.choice(num_runs, array_shape, replace=True)
             return (runs, *strata_indices)
 
-    return Stratified, StratifiedIndependent
+    return OwnStreamStratifiedBootstrap, OwnStreamStratifiedIndependentBootstrap
 
 
 def interval_estimates(scores: Mapping[str, np.ndarray | tuple[np.ndarray, ...]],
@@ -162,9 +168,11 @@ def improvement_table(scores: Mapping[str, np.ndarray], pairs: Sequence[tuple[st
 
 
 def recovered_fraction(blind: np.ndarray, estimated: np.ndarray, oracle: np.ndarray,
-                       seed: int = 0, reps: int = REPS) -> dict[str, float]:
+                       seed: int = 0, reps: int = REPS, key: str = "recovered"
+                       ) -> dict[str, float]:
     """``(IQM(estimated) - IQM(blind)) / (IQM(oracle) - IQM(blind))`` with a 95 % interval
-    from an independent stratified bootstrap of the three score matrices."""
+    from an independent stratified bootstrap of the three score matrices, drawing from the
+    stream of ``key`` (the report names the three families)."""
     from rliable import metrics
 
     def fraction(b: np.ndarray, e: np.ndarray, o: np.ndarray) -> float:
@@ -172,8 +180,8 @@ def recovered_fraction(blind: np.ndarray, estimated: np.ndarray, oracle: np.ndar
         gap = metrics.aggregate_iqm(o) - ib
         return float((metrics.aggregate_iqm(e) - ib) / gap) if gap != 0 else float("nan")
 
-    _, ci = interval_estimates({"recovered": (blind, estimated, oracle)}, fraction, seed, reps)
-    lo, hi = ci["recovered"]
+    _, ci = interval_estimates({key: (blind, estimated, oracle)}, fraction, seed, reps)
+    lo, hi = ci[key]
     return {"fraction": fraction(blind, estimated, oracle), "lo": float(lo[0]),
             "hi": float(hi[0]), "oracle_gain": float(metrics.aggregate_iqm(oracle)
                                                      - metrics.aggregate_iqm(blind))}

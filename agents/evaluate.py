@@ -465,6 +465,25 @@ def default_controllers(actuation: str = "active", vehicle: str = "paper",
     return list(DEFAULT_CONTROLLERS) + agents
 
 
+def benchmark_only(args: argparse.Namespace, protocol: Protocol) -> str | None:
+    """The recipe ``--benchmark-only`` restricts the shipped agents to (None without it);
+    ValueError naming the flags where it cannot apply."""
+    if not args.benchmark_only:
+        return None
+    if args.controllers or args.benchmark == "none":
+        raise ValueError("--benchmark-only evaluates the benchmark recipe's agents: it takes "
+                         "no --controllers and no --benchmark none")
+    if protocol.env_kwargs["actuation"] != "active":
+        raise ValueError(f"--benchmark-only evaluates the benchmark's agents, which drive "
+                         f"the active actuators; got --actuation "
+                         f"{protocol.env_kwargs['actuation']!r}")
+    recipe = args.benchmark or benchmark_recipe(protocol.vehicle)
+    if recipe is None:
+        raise ValueError(f"--benchmark-only: vehicle {protocol.vehicle!r} has no benchmark "
+                         f"recipe; allowed vehicles: {sorted(BENCHMARK_RECIPES)}")
+    return recipe
+
+
 def protocol_from_args(args: argparse.Namespace) -> Protocol:
     """Validated :class:`Protocol` from parsed arguments (ValueError on bad input)."""
     if args.episodes < 1:
@@ -500,27 +519,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         protocol = protocol_from_args(args)
-        if args.benchmark_only and (args.controllers or args.benchmark == "none"):
-            raise ValueError("--benchmark-only evaluates the benchmark recipe's agents: it "
-                             "takes no --controllers and no --benchmark none")
-        only = None
-        if args.benchmark_only:
-            only = args.benchmark or benchmark_recipe(protocol.vehicle)
-            if only is None:
-                raise ValueError(f"--benchmark-only: vehicle {protocol.vehicle!r} has no "
-                                 f"benchmark recipe; allowed vehicles: "
-                                 f"{sorted(BENCHMARK_RECIPES)}")
-        names = (args.controllers.split(",") if args.controllers
-                 else default_controllers(protocol.env_kwargs["actuation"], protocol.vehicle,
-                                          only))
+        only = benchmark_only(args, protocol)
+        try:
+            names = (args.controllers.split(",") if args.controllers
+                     else default_controllers(protocol.env_kwargs["actuation"],
+                                              protocol.vehicle, only))
+        except ValueError as exc:
+            raise ValueError(f"--benchmark {only!r}: {exc}") from None
         names = expand_sweeps(names, args.vehicle)  # a sweep's --storage: its finished trials
         controllers = resolve_controllers(names, protocol.env_kwargs, protocol.vehicle)
         benchmark = (benchmark_recipe(protocol.vehicle) if args.benchmark is None
                      else None if args.benchmark == "none" else args.benchmark)
         recipes = {getattr(c, "family", "").rpartition("-")[0] for c in controllers.values()}
+        recipes.discard("")
         if args.benchmark not in (None, "none") and benchmark not in recipes:
             raise ValueError(f"--benchmark {benchmark!r} is not the recipe of any agent "
-                             f"evaluated; allowed: {sorted(r for r in recipes if r)} or "
+                             f"evaluated; allowed: {sorted(recipes)} or "
                              "\"none\"")
         skipped = [n for n in names if n.strip() and n.strip() not in controllers
                    and Path(n.strip()).name not in controllers]

@@ -78,7 +78,8 @@ def recovery_lines(learned: dict[str, dict[str, str]], scores: dict[str, np.ndar
             if not {"blind", "estimated", ref} <= set(m):
                 continue
             rec = recovered_fraction(scores[m["blind"]], scores[m["estimated"]],
-                                     scores[m[ref]], seed)
+                                     scores[m[ref]], seed,
+                                     key=",".join((m["blind"], m["estimated"], m[ref])))
             p = beats[(m[ref], m["blind"])]
             if p["lo"] > 0.5:
                 lines += ["", f"{algo}: the estimated preview recovers {rec['fraction']:.2f} "
@@ -134,13 +135,14 @@ def seeds_section(results: dict[str, dict[str, Any]], protocol: Protocol, out: P
                   "beside the classical controllers"
                   + (f"; {', '.join(borrowed)} from the recipe it varies (it has no agents "
                      "of that mode)" if borrowed else "")
-                  + (". Every other shipped family is an ablation: the next section holds "
-                     "every family." if set(scores) - keep else "."), ""]
+                  + (". Every other family is an ablation: the next section holds every "
+                     "family." if set(scores) - keep else "."), ""]
         lines += _statistics_lines({k: r for k, r in results.items() if families[k] in keep},
                                    {f: x for f, x in scores.items() if f in keep},
                                    {benchmark: modes}, protocol, out, plots, profile)
-        lines += ["", damper_verdict(results, families, keep, cells, list(protocol.classes),
-                                     n_tasks), ""]
+        verdict = damper_verdict(results, families, keep, cells, list(protocol.classes),
+                                 n_tasks)
+        lines += ["", verdict, ""] if verdict else [""]
         if not set(scores) - keep:
             return "\n".join(lines) + "\n"
         profile = "profiles_all.png"
@@ -190,9 +192,10 @@ def _statistics_lines(results: dict[str, dict[str, Any]], scores: dict[str, np.n
 
 def _class_returns(results: dict[str, dict[str, Any]], families: dict[str, str],
                    cells: list[tuple], classes: list[str], n_tasks: int
-                   ) -> tuple[dict[str, dict[str, tuple[float, float]]], dict[str, int]]:
+                   ) -> tuple[dict[str, dict[str, tuple[float, float]]],
+                              dict[str, dict[str, np.ndarray]]]:
     """Per family and road class, the IQM and mean over its runs of each run's mean return
-    over the class's cells; and each family's number of runs."""
+    over the class's cells; and those per-run returns."""
     from rliable import metrics
 
     from agents.aggregate import task_means
@@ -201,21 +204,24 @@ def _class_returns(results: dict[str, dict[str, Any]], families: dict[str, str],
     for label, res in results.items():
         by_family.setdefault(families[label], []).append(task_means(res, "return", n_tasks))
     per_class: dict[str, dict[str, tuple[float, float]]] = {}
+    per_run: dict[str, dict[str, np.ndarray]] = {}
     for f, runs in by_family.items():
-        per_class[f] = {}
+        per_class[f], per_run[f] = {}, {}
         for c in classes:
             cols = [i for i, cell in enumerate(cells) if cell[0] == c]
             values = np.array([r[cols].mean() for r in runs])
+            per_run[f][c] = values
             per_class[f][c] = (float(metrics.aggregate_iqm(values[:, None])),
                                float(values.mean()))
-    return per_class, {f: len(runs) for f, runs in by_family.items()}
+    return per_class, per_run
 
 
 def damper_verdict(results: dict[str, dict[str, Any]], families: dict[str, str],
                    keep: set[str], cells: list[tuple], classes: list[str], n_tasks: int) -> str:
-    """Whether every learned family of ``keep`` beats the tuned added damper's return (its
-    IQM over runs) on every road class, naming each family and class where it does not."""
-    per_class, _ = _class_returns(results, families, cells, classes, n_tasks)
+    """Whether every learned family of ``keep``, judged by the IQM over its runs, beats the
+    tuned added damper's return on every road class, naming each family and class where it
+    does not; and how many of their runs fall below it on each class."""
+    per_class, per_run = _class_returns(results, families, cells, classes, n_tasks)
     damper = per_class.get("added-damping")
     learned = sorted(f for f in keep if _learned(f) is not None and f in per_class)
     if damper is None or not learned:
@@ -223,11 +229,18 @@ def damper_verdict(results: dict[str, dict[str, Any]], families: dict[str, str],
     misses = [f"{f} on class {c} ({three_digits(per_class[f][c][0])} against "
               f"{three_digits(damper[c][0])})" for f in learned for c in classes
               if not per_class[f][c][0] > damper[c][0]]
+    n_runs = sum(per_run[f][classes[0]].size for f in learned)
+    below = ", ".join(
+        f"{sum(int(np.sum(~(per_run[f][c] > damper[c][0]))) for f in learned)} on class {c}"
+        for c in classes)
+    runs = f" Of their {n_runs} runs, those below it: {below}."
     if not misses:
-        return (f"Every learned family here ({len(learned)}) beats the tuned added damper on "
-                f"the environment's own return on every road class ({', '.join(classes)}).")
-    return ("Not every learned family here beats the tuned added damper on the environment's "
-            "own return: " + "; ".join(misses) + ".")
+        return (f"Every learned family here ({len(learned)}), judged by the interquartile "
+                f"mean over its runs, beats the tuned added damper on the environment's own "
+                f"return on every road class ({', '.join(classes)})." + runs)
+    return ("Not every learned family here, judged by the interquartile mean over its runs, "
+            "beats the tuned added damper on the environment's own return: "
+            + "; ".join(misses) + "." + runs)
 
 
 def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str],
@@ -236,7 +249,8 @@ def own_return_lines(results: dict[str, dict[str, Any]], families: dict[str, str
     over the class's cells; per family, the interquartile mean of its runs (rliable's
     ``aggregate_iqm``: the middle half, for five runs the middle three) and their mean. A
     learned family is marked where its IQM does not beat the tuned added damper's return."""
-    per_class, runs = _class_returns(results, families, cells, classes, n_tasks)
+    per_class, per_run = _class_returns(results, families, cells, classes, n_tasks)
+    runs = {f: v[classes[0]].size for f, v in per_run.items()}
     damper = per_class.get("added-damping")
     lines = ["", "The environment's own return per 10 s episode: per run the mean over each "
              "class's cells, per family the interquartile mean (IQM) of its runs and, in "

@@ -49,7 +49,9 @@ def test_an_interval_does_not_depend_on_the_other_families_of_the_report():
     alone = interval_table({"a": a}, reps=200)[0]
     beside = {r["family"]: r for r in interval_table({"c": c, "a": a, "b": b}, reps=200)}
     assert beside["a"] == alone
-    assert beside["b"]["iqm_lo"] != alone["iqm_lo"]  # another family, another stream
+    twin = interval_table({"a": a, "a_twin": a.copy()}, reps=200)
+    assert twin[0]["iqm"] == twin[1]["iqm"]
+    assert twin[0]["iqm_lo"] != twin[1]["iqm_lo"]  # the same scores, another stream
     one = improvement_table({"a": a, "b": b}, [("a", "b")], reps=200)
     many = improvement_table({"a": a, "b": b, "c": c}, [("c", "b"), ("a", "b"), ("c", "a")],
                              reps=200)

@@ -50,6 +50,7 @@ def test_semi_active_controllers_on_randomised_vehicles(tmp_path, capsys):
     (["--episodes", "0"], "--episodes"),
     (["--benchmark", "ppo_nosuch"], "--benchmark 'ppo_nosuch' is not the recipe of any agent"),
     (["--benchmark-only"], "--benchmark-only evaluates the benchmark recipe's agents"),
+    (["--benchmark", ""], "--benchmark '' is not the recipe of any agent"),
 ])
 def test_bad_input_errors_before_work(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as exc:
@@ -178,7 +179,7 @@ def test_the_command_starts_from_rest_or_after_the_registered_warm_up(tmp_path, 
                 Protocol(episodes=1, episode_seconds=0.1, env_kwargs={"warmup_seconds": 1.0}))
 
 
-def test_benchmark_only_lists_the_classical_controllers_and_the_benchmark_recipes_agents():
+def test_default_controllers_of_a_recipe_are_the_classical_ones_and_its_agents():
     from agents.benchmark import benchmark_recipe
     from agents.evaluate import DEFAULT_CONTROLLERS, default_controllers
 
@@ -192,3 +193,39 @@ def test_benchmark_only_lists_the_classical_controllers_and_the_benchmark_recipe
     assert len(agents) == 20
     with pytest.raises(ValueError, match="recipe 'ppo_nosuch' has no agents shipped"):
         default_controllers("active", "paper", "ppo_nosuch")
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--benchmark-only", "--actuation", "semi_active"], "got --actuation 'semi_active'"),
+    (["--benchmark-only", "--vehicle", "typical_passenger_car"],
+     "vehicle 'typical_passenger_car' has no benchmark recipe"),
+    (["--benchmark-only", "--benchmark", "ppo_nosuch"],
+     "--benchmark 'ppo_nosuch': recipe 'ppo_nosuch' has no agents shipped"),
+])
+def test_benchmark_only_refuses_what_it_cannot_evaluate(tmp_path, capsys, args, message):
+    with pytest.raises(SystemExit) as exc:
+        main(["--out", str(tmp_path), *args])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_benchmark_only_evaluates_the_benchmarks_agents_and_reports_them_first(
+        tmp_path, monkeypatch):
+    """The command's path with the rollouts stubbed: the controllers it evaluates and the
+    report's recipe."""
+    import agents.evaluate as ev
+    from agents.evaluate import DEFAULT_CONTROLLERS
+
+    seen = {}
+    monkeypatch.setattr(ev, "evaluate", lambda controllers, protocol: seen.update(
+        controllers=list(controllers)) or {})
+    monkeypatch.setattr(ev, "write_results", lambda results, protocol, out, **kw: seen.update(
+        kw) or "")
+    assert main(["--out", str(tmp_path), "--vehicle", "passenger_car_25ms",
+                 "--benchmark-only"]) == 0
+    agents = seen["controllers"][len(DEFAULT_CONTROLLERS):]
+    assert seen["controllers"][:len(DEFAULT_CONTROLLERS)] == list(DEFAULT_CONTROLLERS)
+    assert {a.rpartition("-s")[0] for a in agents} == {
+        "ppo_linear_comfort-blind", "ppo_linear_comfort_no_flags-estimated",
+        "ppo_linear_comfort_no_flags-oracle", "ppo_linear_comfort_no_flags-oracle_rear"}
+    assert seen["benchmark"] == "ppo_linear_comfort_no_flags"

@@ -68,10 +68,16 @@ def test_the_damper_verdict_names_each_family_and_class_it_misses():
         results[f"ppo-blind-s{seed}"] = _run([-2.0, -30.0])
         results[f"ppo-estimated-s{seed}"] = _run([-4.0, -30.0])
     families = {k: k.rsplit("-s", 1)[0] if k.startswith("ppo") else k for k in results}
-    verdict = damper_verdict(results, families, {"ppo-blind", "skyhook"}, cells, ["A", "C"], 2)
-    assert verdict.startswith("Every learned family here (1) beats the tuned added damper")
+    results["ppo-blind-s3"] = _run([-3.5, -30.0])  # one run below it on class A
+    verdict = damper_verdict(results, families | {"ppo-blind-s3": "ppo-blind"},
+                             {"ppo-blind", "skyhook"}, cells, ["A", "C"], 2)
+    assert verdict.startswith("Every learned family here (1), judged by the interquartile "
+                              "mean over its runs, beats the tuned added damper")
+    assert verdict.endswith("Of their 4 runs, those below it: 1 on class A, 0 on class C.")
+    del results["ppo-blind-s3"]
     verdict = damper_verdict(results, families, set(families.values()), cells, ["A", "C"], 2)
-    assert verdict.endswith("own return: ppo-estimated on class A (-4.00 against -3.00).")
+    assert ("own return: ppo-estimated on class A (-4.00 against -3.00). Of their 6 runs, "
+            "those below it: 3 on class A, 0 on class C.") in verdict
 
 
 class _Protocol:
@@ -114,7 +120,7 @@ def test_the_benchmark_section_holds_its_recipe_and_the_classical_controllers(tm
     assert "ppo_y-oracle" in full
     iqm_rows = [r for r in bench.splitlines() if r.startswith("| ppo_x-estimated | 3 |")]
     assert iqm_rows and iqm_rows[0] in full  # the same interval in both sections
-    assert "Every learned family here (2) beats the tuned added damper" in bench
+    assert "Every learned family here (2), judged by the interquartile mean" in bench
     assert seeds_section(results, _Protocol(), tmp_path, plots=False).startswith(
         "## Across training seeds (rliable): every family")
     only = {k: r for k, r in results.items() if not k.startswith(("ppo-estimated", "ppo_y"))}
