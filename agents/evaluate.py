@@ -63,7 +63,7 @@ import numpy as np
 
 from agents.baselines import CONTROLLERS, SEMI_ACTIVE_CONTROLLERS, make_controller
 from agents.benchmark import BENCHMARK_RECIPES, benchmark_recipe
-from agents.report import format_table, write_results
+from agents.report import format_table, learned_families, write_results
 from agents.statistics import compare, summarise
 from agents.sweep import expand_sweeps
 from agents.training import (
@@ -95,6 +95,7 @@ __all__ = [
     "Protocol",
     "METRICS",
     "SHIPPED_DIR",
+    "shipped_agents",
     "rollout",
     "evaluate",
     "resolve_controllers",
@@ -379,10 +380,10 @@ def resolve_controllers(names: Sequence[str], protocol_kwargs: dict | None = Non
                                  "runs of different seeds, or in separate commands")
             out[label] = agent
             continue
-        shipped = sorted(p.name for p in shipped_dir.glob("*") if (p / "config.json").exists())
+        shipped = [a for agents in shipped_agents(vehicle).values() for a in agents]
         raise ValueError(
             f"unknown controller {name!r}; allowed: {sorted(CONTROLLERS)}, shipped agents "
-            f"{shipped}, or the directory of an agent trained by train.py")
+            f"{sorted(shipped)}, or the directory of an agent trained by train.py")
     if not out:
         raise ValueError("no controllers given")
     actuation = protocol_kwargs.get("actuation", "active")
@@ -449,20 +450,28 @@ def default_controllers(actuation: str = "active", vehicle: str = "paper",
     (``agents/shipped/<vehicle>/``), or with ``recipe`` only the agents of that recipe's
     families (:func:`agents.report.learned_families`: a mode it has no agents of from the
     recipe it varies); the semi-active controllers for ``actuation="semi_active"``."""
-    from agents.report import learned_families
-
     if actuation == "semi_active":
         return list(SEMI_ACTIVE_CONTROLLERS)
-    agents = [p.name for p in sorted((SHIPPED_DIR / vehicle).glob("*"))
-              if (p / "config.json").exists()]
+    shipped = shipped_agents(vehicle)
+    keep = set(shipped)
     if recipe is not None:
-        families = learned_families(sorted({a.rpartition("-s")[0] for a in agents}))
+        families = learned_families(sorted(shipped))
         if recipe not in families:
             raise ValueError(f"recipe {recipe!r} has no agents shipped for {vehicle!r}; "
                              f"allowed: {sorted(families)}")
         keep = set(families[recipe].values())
-        agents = [a for a in agents if a.rpartition("-s")[0] in keep]
-    return list(DEFAULT_CONTROLLERS) + agents
+    return list(DEFAULT_CONTROLLERS) + sorted(a for f, agents in shipped.items() if f in keep
+                                              for a in agents)
+
+
+def shipped_agents(vehicle: str) -> dict[str, list[str]]:
+    """``{family: [agent, ...]}`` of the agents shipped for ``vehicle``, each a directory
+    ``agents/shipped/<vehicle>/<family>-s<seed>`` with its ``config.json``, in name order."""
+    out: dict[str, list[str]] = {}
+    for p in sorted((SHIPPED_DIR / vehicle).glob("*")):
+        if (p / "config.json").exists():
+            out.setdefault(p.name.rpartition("-s")[0], []).append(p.name)
+    return out
 
 
 def benchmark_only(args: argparse.Namespace, protocol: Protocol) -> str | None:
@@ -530,8 +539,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         controllers = resolve_controllers(names, protocol.env_kwargs, protocol.vehicle)
         benchmark = (benchmark_recipe(protocol.vehicle) if args.benchmark is None
                      else None if args.benchmark == "none" else args.benchmark)
-        recipes = {getattr(c, "family", "").rpartition("-")[0] for c in controllers.values()}
-        recipes.discard("")
+        recipes = set(learned_families([getattr(c, "family", n)
+                                        for n, c in controllers.items()]))
         if args.benchmark not in (None, "none") and benchmark not in recipes:
             raise ValueError(f"--benchmark {benchmark!r} is not the recipe of any agent "
                              f"evaluated; allowed: {sorted(recipes)} or "

@@ -157,14 +157,14 @@ def reference_dirs(vehicle: str, family: str, mode: str) -> tuple[str, list[Path
     """``(recipe, directories)`` of the shipped ``mode`` agents a family's estimated agents
     are compared with: the family's own, else those of the recipe it varies
     (:func:`agents.statistics.base_recipe`); no directories when neither is shipped."""
+    from agents.evaluate import shipped_agents
     from agents.statistics import base_recipe
 
     dirs = sorted((SHIPPED / vehicle).glob(f"{family}-{mode}-s*"))
     if dirs or mode == "estimated":
         return family, dirs
-    shipped = {d.name.rpartition("-")[0].rpartition("-")[0]
-               for d in (SHIPPED / vehicle).glob(f"*-{mode}-s*")}
-    base = base_recipe(family, shipped)
+    recipes = [f.rpartition("-")[0] for f in shipped_agents(vehicle) if f.endswith(f"-{mode}")]
+    base = base_recipe(family, recipes)
     if base is None:
         return family, []
     return base, sorted((SHIPPED / vehicle).glob(f"{base}-{mode}-s*"))
