@@ -722,6 +722,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     help="sensor-noise multiplier, 1 = nominal (1.0)")
     ap.add_argument("--instrument-band", type=_band, default=None, metavar="LO,HI",
                     help="wheel_eom_delay's instrument_band [Hz] (its default, 6,12)")
+    ap.add_argument("--fit-band", type=_band, default=None, metavar="LO,HI",
+                    help="wheel_eom_delay's band, the fit band [Hz] (its default, 0.5,20)")
     ap.add_argument("--preview-hp", type=_non_negative, default=None, metavar="HZ",
                     help="wheel_eom_delay's preview_hp [Hz], 0 = off (its default)")
     ap.add_argument("--estimator", type=_estimator, default=ESTIMATOR,
@@ -738,6 +740,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
     args.out.mkdir(parents=True, exist_ok=True)
     options = {} if args.instrument_band is None else {"instrument_band": args.instrument_band}
+    if args.fit_band is not None:
+        options["band"] = args.fit_band
     if args.preview_hp is not None:
         options["preview_hp"] = args.preview_hp
     results = run(args.classes, args.speeds, args.policies, args.seed, args.episode_seconds,

@@ -90,6 +90,7 @@ def test_summary_marks_failed_cells():
     (["--sensor-noise", "-1"], ">= 0"),
     (["--instrument-band", "5"], "LO,HI"),
     (["--instrument-band", "12,6"], "0 < LO < HI"),
+    (["--fit-band", "20,0.5"], "0 < LO < HI"),
 ])
 def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as err:
@@ -100,15 +101,20 @@ def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
 
 
 def test_estimator_options_reach_the_estimator(tmp_path):
-    """--instrument-band changes the estimate (and is recorded), the default does not."""
+    """--instrument-band and --fit-band change the estimate (and are recorded), their
+    defaults do not."""
     args = ["--classes", "A", "--speeds", "25", "--policies", "skyhook", "--episode-seconds",
             "15", "--score-seconds", "5"]
     default = main(["--out", str(tmp_path / "a"), *args])
-    same = main(["--out", str(tmp_path / "b"), *args, "--instrument-band", "6,12"])
-    other = main(["--out", str(tmp_path / "c"), *args, "--instrument-band", "2,12"])
-    assert tuple(other["estimator_options"]["instrument_band"]) == (2.0, 12.0)
-    assert default["cells"][0]["mac"] == same["cells"][0]["mac"]
-    assert default["cells"][0]["mac"] != other["cells"][0]["mac"]
+    for option, same_value, other_value in (("--instrument-band", "6,12", "2,12"),
+                                            ("--fit-band", "0.5,20", "0.5,25")):
+        key = option[2:].replace("-", "_")
+        key = "band" if key == "fit_band" else key
+        same = main(["--out", str(tmp_path / "b"), *args, option, same_value])
+        other = main(["--out", str(tmp_path / "c"), *args, option, other_value])
+        assert other["estimator_options"][key] == tuple(float(v) for v in other_value.split(","))
+        assert default["cells"][0]["mac"] == same["cells"][0]["mac"]
+        assert default["cells"][0]["mac"] != other["cells"][0]["mac"]
 
 
 def test_preview_entries_are_scored_against_the_oracle_entries():
