@@ -22,6 +22,11 @@ fit band ``--fit-band``):
 It also gives the front estimate's error (estimate minus road) against the road itself, RMS
 in frequency bands (order-4 zero-phase Butterworth band-passes of the scored tail), with and
 without noise: the band that dominates is where the estimate, not its reading, falls short.
+And the corner coefficients the estimator used over the scored tail (``a_1..a_3`` of its
+corner relation, mean and standard deviation), each against the linearised vehicle's
+(``m_w / k_w``, ``-k_b / k_w``, ``-b_b / k_w`` of the paper's car: read for this
+comparison only, the estimator never sees them). ``a_4``, the force's, is left out: a
+passive drive does not identify it.
 
 Writes ``results.md`` and ``results.json`` to ``--out`` (atomically) and prints the table.
 About 2 s.
@@ -53,6 +58,7 @@ from experiments.online_quality import (
     score_entries,
 )
 from road_env.estimator import resolve_estimator
+from road_env.params import VehicleParams
 
 __all__ = ["ERROR_BANDS", "exact_read_entries", "main", "run"]
 
@@ -82,6 +88,27 @@ def exact_read_entries(road: NDArray, lag: NDArray, t: NDArray, i: int) -> NDArr
     return np.where(b0 >= 1, four, linear) - road[t, 1]
 
 
+COEFFICIENTS = ("a_1", "a_2", "a_3")
+"""The corner coefficients compared with the vehicle's (wheel acceleration, deflection,
+deflection rate)."""
+
+
+def linearised_coefficients(params: VehicleParams) -> list[list[float]]:
+    """``[a_1, a_2, a_3]`` of the front and rear corner relation of the linearised vehicle:
+    ``m_w / k_w``, ``-k_b / k_w``, ``-b_b / k_w`` per axle."""
+    return [[params.m_w1 / params.k_w1, -params.k_b1 / params.k_w1, -params.b_b1 / params.k_w1],
+            [params.m_w2 / params.k_w2, -params.k_b2 / params.k_w2, -params.b_b2 / params.k_w2]]
+
+
+def _coefficient_ratios(coef: NDArray, truth: list[list[float]], k: int) -> dict[str, list]:
+    """Mean and SD over the last ``k`` steps of ``coef`` (n, 2, 5), columns 1-3, each over
+    the linearised vehicle's; empty lists without a record."""
+    if coef.size == 0:
+        return {"mean": [], "sd": []}
+    ratio = coef[-k:, :, 1:4] / np.asarray(truth)
+    return {"mean": ratio.mean(axis=0).tolist(), "sd": ratio.std(axis=0).tolist()}
+
+
 def _band_rms(x: NDArray, dt: float, k: int) -> list[float]:
     """RMS of ``x`` in each of :data:`ERROR_BANDS`, over its last ``k`` samples."""
     return [float(np.std(bandpass(x, dt, band)[-k:])) for band in ERROR_BANDS]
@@ -101,7 +128,9 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
         the oracle's entry), ``delay`` (true, and the estimator's mean over the tail
         [samples]), ``error_bands`` [Hz] with the front estimate's error RMS in each
         (``front_error``, ``front_error_no_noise``) and the road's (``road_rms``) [m],
-        and ``seconds``.
+        ``coefficients`` (the linearised vehicle's ``a_1..a_3``, front and rear) and
+        ``coefficient_ratio`` / ``coefficient_ratio_no_noise`` (``mean`` and ``sd`` over
+        the tail of the estimator's over the vehicle's, (2, 3)), and ``seconds``.
     """
     start = time.perf_counter()
     factory: Any = ESTIMATOR
@@ -124,6 +153,7 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
     out: dict[str, list[float]] = {"observed": [], "no_noise": [], "exact_read": [],
                                    "exact_read_estimated_delay": [], "sample_bound": []}
     rear = road[:, 1]
+    truth = linearised_coefficients(VehicleParams.paper())
     for i in entries:
         t = np.arange(n - k, n - i)
         oracle = rear[t + i] - rear[t]
@@ -143,6 +173,9 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
             "front_error": _band_rms(noisy["estimate"][:, 0] - road[:, 0], dt, k),
             "front_error_no_noise": _band_rms(clean["estimate"][:, 0] - road[:, 0], dt, k),
             "road_rms": _band_rms(road[:, 0], dt, k),
+            "coefficients": truth,
+            "coefficient_ratio": _coefficient_ratios(noisy["coefficients"], truth, k),
+            "coefficient_ratio_no_noise": _coefficient_ratios(clean["coefficients"], truth, k),
             "seconds": time.perf_counter() - start}
 
 
@@ -162,6 +195,18 @@ def tables(results: dict[str, Any]) -> str:
     for b, e, e0, r in zip(results["error_bands"], results["front_error"],
                            results["front_error_no_noise"], results["road_rms"], strict=True):
         lines.append(f"| {b[0]:g}-{b[1]:g} | {1e3 * e:.3f} | {1e3 * e0:.3f} | {1e3 * r:.3f} |")
+    ratio, ratio0 = results["coefficient_ratio"], results["coefficient_ratio_no_noise"]
+    if ratio["mean"] and ratio0["mean"]:
+        lines += ["", "| coefficient | vehicle (front, rear) | estimator / vehicle, front: mean "
+                  "(SD) | rear | without noise, front | rear |", "|---|---|---|---|---|---|"]
+
+        def cell(r: dict[str, list], c: int, j: int) -> str:
+            return f"{r['mean'][c][j]:.3f} ({r['sd'][c][j]:.3f})"
+
+        for j, name in enumerate(COEFFICIENTS):
+            lines.append(f"| {name} | {results['coefficients'][0][j]:.3g}, "
+                         f"{results['coefficients'][1][j]:.3g} | {cell(ratio, 0, j)} | "
+                         f"{cell(ratio, 1, j)} | {cell(ratio0, 0, j)} | {cell(ratio0, 1, j)} |")
     d = results["delay"]
     lines += ["", f"Wheelbase delay: true {d['true']:.3f} samples, the estimator's mean over "
               f"the scored tail {d['estimated_mean']:.3f}."]

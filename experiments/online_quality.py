@@ -196,7 +196,9 @@ def run_episode(
         masks as the agent sees them, ``action`` (n, 2) the actions applied, ``dt`` (the
         control step) [s], ``lag`` (the true wheelbase delay, for scoring only) [samples],
         ``delay`` (n,) the wheelbase delay the estimator used after each step [s] (empty
-        for an estimator without a ``delay`` attribute),
+        for an estimator without a ``delay`` attribute), ``coefficients`` its corner
+        coefficients after each step (``wheel_eom_delay``'s: (n, 2, 5), front and rear;
+        empty for an estimator without a ``coefficients`` attribute),
         ``terminated`` (bool), ``error`` (str or None) and ``seconds``
         (wall time).
     """
@@ -213,9 +215,10 @@ def run_episode(
     options = None if speed_bias is None else {"speed_bias": float(speed_bias)}
     obs, _ = env.reset(seed=seed, options=options)
     npv = env.config.preview_steps
-    road, estimate, actions, preview, valid, delay = [], [], [], [], [], []
+    road, estimate, actions, preview, valid, delay, coef = [], [], [], [], [], [], []
     est = env.core.estimator
     has_delay = hasattr(est, "delay")
+    has_coef = hasattr(est, "coefficients")
     first, terminated, truncated, error = True, False, False, None
     while not (terminated or truncated):
         action = act(obs, first)
@@ -228,6 +231,8 @@ def run_episode(
         valid.append(obs[N_BLIND + npv:N_BLIND + 2 * npv] > 0.5)
         if has_delay:
             delay.append(float(est.delay[0]))
+        if has_coef:
+            coef.append(np.array(est.coefficients[0], dtype=np.float64))
         if terminated:
             error = info.get("error")
     car = env.core.car_params[0]
@@ -236,7 +241,9 @@ def run_episode(
     return {"road": np.array(road), "estimate": np.array(estimate),
             "preview": np.array(preview, dtype=np.float64), "preview_valid": np.array(valid),
             "action": np.array(actions), "dt": float(env.config.control_dt),
-            "lag": float(lag), "delay": np.array(delay), "terminated": terminated, "error": error,
+            "lag": float(lag), "delay": np.array(delay),
+            "coefficients": np.array(coef) if coef else np.zeros(0),
+            "terminated": terminated, "error": error,
             "seconds": time.perf_counter() - start}
 
 

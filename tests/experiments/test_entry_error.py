@@ -58,7 +58,14 @@ def test_one_short_cell(tmp_path, capsys):
         assert all(0.0 <= m <= 1.0 + 1e-12 for m in res[key])
     assert max(res["observed"]) < 1.0
     assert len(res["front_error"]) == len(res["road_rms"]) == 6
-    assert "| 5-10 |" in capsys.readouterr().out
+    # The paper's car: m_w / k_w, -k_b / k_w, -b_b / k_w on both axles.
+    assert res["coefficients"] == [pytest.approx([36 / 1e5, -16000 / 1e5, -100 / 1e5])] * 2
+    # At a whole-sample delay, without noise, the fitted a_1 and a_2 are the vehicle's to 5 %.
+    ratio = np.array(res["coefficient_ratio_no_noise"]["mean"])
+    assert ratio.shape == (2, 3)
+    np.testing.assert_allclose(ratio[:, :2], 1.0, atol=0.05)
+    printed = capsys.readouterr().out
+    assert "| 5-10 |" in printed and "| a_1 |" in printed
 
 
 @pytest.mark.parametrize("argv, message", [
