@@ -152,6 +152,7 @@ from .online_kernel import (
     _D_LAG,
     _D_LAG_ROWS,
     _D_SPACING,
+    _N_BODY_ROW,
     _N_DSTATE,
     _N_PACK,
     _STATE_FIELDS,
@@ -160,6 +161,7 @@ from .online_kernel import (
     N_CORNER,
     N_FREE,
     N_SENSORS,
+    ROW_BUFFER,
     Settings,
     _kernel_state,
     _KernelState,
@@ -377,9 +379,10 @@ class OnlineRoadEstimator:
                          if rear_hp > 0.0 else np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]))
         n = self.n_envs
         n_sec = self._fit_sos.shape[0]
-        # Room for the estimated delay up to 1.5 times the prior at min_speed.
+        # Room for the estimated delay up to 1.5 times the prior at min_speed, and for the
+        # rows of the steps whose fit rows are pending (ROW_BUFFER).
         max_lag = 1.5 * self.wheelbase / (self.min_speed * dt)
-        self._len = int(math.ceil(max_lag)) + 2 * self.lead + 8
+        self._len = int(math.ceil(max_lag)) + 2 * self.lead + 8 + ROW_BUFFER
         self._taps = np.zeros((n, 2 * self.lead))
         self._k0 = np.zeros(n, dtype=np.int64)
         self._dstate = np.zeros((n, _N_DSTATE))
@@ -393,6 +396,8 @@ class OnlineRoadEstimator:
         self._iring = np.zeros((n, self._len, 2))
         self._ering = np.zeros((n, self._len))
         self._eh = np.zeros((n, self.preview_steps + 1, 2))
+        self._hbuf = np.zeros((n, ROW_BUFFER, _N_BODY_ROW))
+        self._pend = np.zeros(n, dtype=np.int64)
         self._pos = np.zeros(n, dtype=np.int64)
         self._count = np.zeros(n, dtype=np.int64)
         self._b_aa = np.zeros((n, N_BODY, N_BODY))
@@ -427,7 +432,8 @@ class OnlineRoadEstimator:
             "gain": self.body_gain, "body_ok": self._body_ok, "frows": self._frows,
             "d_za": self._d_za, "d_zy": self._d_zy, "d_aa": self._d_aa, "d_ay": self._d_ay,
             "d_yy": self._d_yy, "coef": self.coefficients, "ready": self.ready,
-            "road_est": self.road_estimate, "eh": self._eh}
+            "road_est": self.road_estimate, "eh": self._eh, "hbuf": self._hbuf,
+            "pend": self._pend}
         return _kernel_state(tuple(fields[name] for name in _STATE_FIELDS))
 
     def __getstate__(self) -> dict:
@@ -454,6 +460,7 @@ class OnlineRoadEstimator:
                      "_dstate", "_cand", "_frows", "_eh"):
             getattr(self, name)[idx] = 0.0
         self._pos[idx] = 0
+        self._pend[idx] = 0
         self._count[idx] = 0
         self._steps[idx] = 0
         self._body_ok[idx] = False

@@ -72,6 +72,15 @@ N_CAND = 3
 _N_TRI = N_FREE * (N_FREE + 1) // 2
 _N_PACK = _N_TRI + N_FREE + 1
 _STENCIL = np.array([-1.0, 16.0, -30.0, 16.0, -1.0])  # 12 dt^2 x'' (5-point, 4th order)
+# The fits' rows are accumulated into their normal equations in batches, before each solve
+# (or once ROW_BUFFER steps are pending), each member's rows in time order: the same
+# arithmetic in the same order as row by row, with each member's normal equations in the
+# cache over the batch instead of being streamed through it at every step. A pending step
+# keeps its body-fit row (the 11 high-passed regressors and the two high-passed mount
+# accelerations); its candidate and delay rows are read from the rings, which hold
+# ROW_BUFFER rows more than the reads need.
+ROW_BUFFER = 64
+_N_BODY_ROW = N_BODY + 2
 
 
 def _sections(f_hp: float, dt: float) -> NDArray[np.float64]:
@@ -364,7 +373,7 @@ _STATE_FIELDS = (
     "started", "settings", "bq", "fit_sos", "ins_sos", "ref_sos", "taps", "k0", "dstate",
     "cand", "steps", "zf", "zb", "zi", "zr", "ring", "iring", "ering", "pos", "count", "b_aa",
     "b_ay", "gain", "body_ok", "frows", "d_za", "d_zy", "d_aa", "d_ay", "d_yy", "coef",
-    "ready", "road_est", "eh")
+    "ready", "road_est", "eh", "hbuf", "pend")
 
 
 @structref.register
@@ -377,6 +386,98 @@ class _KernelState(structref.StructRefProxy):
 
 
 structref.define_proxy(_KernelState, _KernelStateType, list(_STATE_FIELDS))
+
+
+@njit(cache=True, nogil=True)
+def _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring, iring, taps,
+                k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa, d_ay, d_yy, arow, zrow, fv):
+    """Accumulate member i's pending rows (``pend[i]`` steps, oldest first) into the
+    body-fit, candidate-lag and delay-fit normal equations, as each step would have; the
+    steps' counters in ``dstate`` were advanced when they ran."""
+    n = pend[i]
+    lam_b = cfg.lam_body
+    lam_d = cfg.lam_delay
+    lam_x = cfg.lam_candidates
+    for j in range(n):
+        for a in range(N_BODY):
+            ha = hbuf[i, j, a]
+            for q in range(a, N_BODY):
+                b_aa[i, a, q] = lam_b * b_aa[i, a, q] + ha * hbuf[i, j, q]
+            b_ay[i, a, 0] = lam_b * b_ay[i, a, 0] + ha * hbuf[i, j, N_BODY]
+            b_ay[i, a, 1] = lam_b * b_ay[i, a, 1] + ha * hbuf[i, j, N_BODY + 1]
+        k = steps[i] - n + 1 + j
+        if k <= cfg.delay_start:
+            continue
+        p = (pos[i] - n + j) % length  # the ring row the step wrote
+        # Candidate fits: the delay relation by least squares, rear now against the front
+        # `centre + (c - 1) spacing` samples ago (4-point Lagrange reads, which at the
+        # coarse candidates' integer lags are the samples themselves).
+        for c in range(N_CAND):
+            back = dstate[i, _D_CENTRE] + (c - 1) * dstate[i, _D_SPACING]
+            b0 = int(math.floor(back))
+            wm, w0, w1, w2 = lagrange4(back - b0)
+            qm = ring_row(p - b0 + 1, length)
+            q0 = ring_row(p - b0, length)
+            q1 = ring_row(q0 - 1, length)
+            q2 = ring_row(q0 - 2, length)
+            for m in range(N_CORNER):
+                fv[m] = (wm * ring[i, qm, 0, m] + w0 * ring[i, q0, 0, m]
+                         + w1 * ring[i, q1, 0, m] + w2 * ring[i, q2, 0, m])
+            y = fv[0] - ring[i, p, 1, 0]
+            for m in range(N_CORNER - 1):
+                arow[m] = ring[i, p, 1, m + 1]
+                arow[N_CORNER - 1 + m] = -fv[m + 1]
+            t = 0
+            for a in range(N_FREE):
+                aa = arow[a]
+                for m in range(a, N_FREE):
+                    cand[i, c, t] = lam_x * cand[i, c, t] + aa * arow[m]
+                    t += 1
+                cand[i, c, _N_TRI + a] = lam_x * cand[i, c, _N_TRI + a] + aa * y
+            cand[i, c, _N_PACK - 1] = lam_x * cand[i, c, _N_PACK - 1] + y * y
+        # Delay-relation row at time t - lead (rear) vs t - lead - tau (front); unknowns
+        # [rear a_w, dl, rate, u, front a_w, dl, rate, u]. The front corner is read
+        # through the fractional-delay taps, tap o at ring row ``front - o``.
+        rear = (p - lead) % length
+        front = (p - k0[i] + half - 1) % length
+        for m in range(N_CORNER):
+            fv[m] = 0.0
+        q = front
+        for o in range(2 * half):
+            t = taps[i, o]
+            for m in range(N_CORNER):
+                fv[m] += t * ring[i, q, 0, m]
+            q = ring_row(q - 1, length)
+        y = fv[0] - ring[i, rear, 1, 0]
+        for m in range(1, N_CORNER):
+            v = ring[i, rear, 1, m]
+            arow[m - 1] = v
+            zrow[m - 1] = v
+            arow[N_CORNER - 1 + m - 1] = -fv[m]
+            zrow[N_CORNER - 1 + m - 1] = -fv[m]
+        # Instrument of the wheel-acceleration columns: 5-point second difference of
+        # the instrument-band wheel displacement around the same instants.
+        w_rear = 0.0
+        w_front = 0.0
+        for st in range(5):
+            w_rear += _STENCIL[st] * iring[i, ring_row(rear + 2 - st, length), 1]
+            v = 0.0
+            q = ring_row(front + 2 - st, length)
+            for o in range(2 * half):
+                v += taps[i, o] * iring[i, q, 0]
+                q = ring_row(q - 1, length)
+            w_front += _STENCIL[st] * v
+        zrow[0] = w_rear / (12.0 * dt * dt)
+        zrow[N_CORNER - 1] = -w_front / (12.0 * dt * dt)
+        for a in range(N_FREE):
+            d_ay[i, a] = lam_d * d_ay[i, a] + arow[a] * y
+            d_zy[i, a] = lam_d * d_zy[i, a] + zrow[a] * y
+            for m in range(N_FREE):
+                d_za[i, a, m] = lam_d * d_za[i, a, m] + zrow[a] * arow[m]
+            for m in range(a, N_FREE):
+                d_aa[i, a, m] = lam_d * d_aa[i, a, m] + arow[a] * arow[m]
+        d_yy[i] = lam_d * d_yy[i] + y * y
+    pend[i] = 0
 
 
 @njit(cache=True)
@@ -412,23 +513,22 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
     """
     (started, settings, bq, fit_sos, ins_sos, ref_sos, taps, k0, dstate, cand, steps,
      zf, zb, zi, zr, ring, iring, ering, pos, count, b_aa, b_ay, gain, body_ok, frows,
-     d_za, d_zy, d_aa, d_ay, d_yy, coef, ready, road_est, eh) = (
+     d_za, d_zy, d_aa, d_ay, d_yy, coef, ready, road_est, eh, hbuf, pend) = (
         st.started, st.settings, st.bq, st.fit_sos, st.ins_sos, st.ref_sos, st.taps,
         st.k0, st.dstate, st.cand, st.steps, st.zf, st.zb, st.zi, st.zr, st.ring,
         st.iring, st.ering, st.pos, st.count, st.b_aa, st.b_ay, st.gain, st.body_ok,
         st.frows, st.d_za, st.d_zy, st.d_aa, st.d_ay, st.d_yy, st.coef, st.ready,
-        st.road_est, st.eh)
+        st.road_est, st.eh, st.hbuf, st.pend)
     code = check_batch(idx, sensors, force, speed, min_speed, steps.shape[0], started)
     if code != 0:
         return code
     cfg = _read_settings(settings)
     length = ring.shape[1]
+    reach = length - hbuf.shape[1]  # the ring rows the reads of one step may reach
     lead = int(cfg.lead)
     half = taps.shape[1] // 2
     dt = cfg.dt
     lam_b = cfg.lam_body
-    lam_d = cfg.lam_delay
-    lam_x = cfg.lam_candidates
     refit = int(cfg.refit_every)
     reg = np.empty(N_BODY)
     hreg = np.empty(N_BODY)
@@ -462,11 +562,12 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                 hreg[j] = _bq(bq, _F_HP, zf, i, j, reg[j])
             hs1 = _bq(bq, _F_HP, zf, i, 11, sensors[r, ts, 4])
             hs2 = _bq(bq, _F_HP, zf, i, 12, sensors[r, ts, 5])
+            row = pend[i]  # the body-fit row, accumulated with the step's other rows
             for j in range(N_BODY):
-                for q in range(j, N_BODY):
-                    b_aa[i, j, q] = lam_b * b_aa[i, j, q] + hreg[j] * hreg[q]
-                b_ay[i, j, 0] = lam_b * b_ay[i, j, 0] + hreg[j] * hs1
-                b_ay[i, j, 1] = lam_b * b_ay[i, j, 1] + hreg[j] * hs2
+                hbuf[i, row, j] = hreg[j]
+            hbuf[i, row, N_BODY] = hs1
+            hbuf[i, row, N_BODY + 1] = hs2
+            pend[i] = row + 1
             # Mount accelerations: the fitted body model (denoised) or the measured ones, before
             # the first body fit and while a force acts that the fit was solved on too few rows
             # of (its force gains are unknown); double-integrated by L/s^2 (the gains and the
@@ -515,90 +616,34 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                 count[i] += 1
             steps[i] += 1
             k = steps[i]
-            # Candidate fits: the delay relation by least squares, rear now against the front
-            # `centre + (c - 1) spacing` samples ago (4-point Lagrange reads, which at the
-            # coarse candidates' integer lags are the samples themselves).
-            if k > cfg.delay_start:
-                for c in range(N_CAND):
-                    back = dstate[i, _D_CENTRE] + (c - 1) * dstate[i, _D_SPACING]
-                    b0 = int(math.floor(back))
-                    wm, w0, w1, w2 = lagrange4(back - b0)
-                    qm = ring_row(p - b0 + 1, length)
-                    q0 = ring_row(p - b0, length)
-                    q1 = ring_row(q0 - 1, length)
-                    q2 = ring_row(q0 - 2, length)
-                    for j in range(N_CORNER):
-                        fv[j] = (wm * ring[i, qm, 0, j] + w0 * ring[i, q0, 0, j]
-                                 + w1 * ring[i, q1, 0, j] + w2 * ring[i, q2, 0, j])
-                    y = fv[0] - ring[i, p, 1, 0]
-                    for j in range(N_CORNER - 1):
-                        arow[j] = ring[i, p, 1, j + 1]
-                        arow[N_CORNER - 1 + j] = -fv[j + 1]
-                    t = 0
-                    for j in range(N_FREE):
-                        aj = arow[j]
-                        for m in range(j, N_FREE):
-                            cand[i, c, t] = lam_x * cand[i, c, t] + aj * arow[m]
-                            t += 1
-                        cand[i, c, _N_TRI + j] = lam_x * cand[i, c, _N_TRI + j] + aj * y
-                    cand[i, c, _N_PACK - 1] = lam_x * cand[i, c, _N_PACK - 1] + y * y
+            if k > cfg.delay_start:  # the step's candidate and delay rows, pending
                 dstate[i, _D_CAND_ROWS] += 1.0
-            # Delay-relation row at time t - lead (rear) vs t - lead - tau (front); unknowns
-            # [rear a_w, dl, rate, u, front a_w, dl, rate, u]. The front corner is read
-            # through the fractional-delay taps, tap o at ring row ``front - o``.
-            if k > cfg.delay_start:
-                rear = (p - lead) % length
-                front = (p - k0[i] + half - 1) % length
-                for j in range(N_CORNER):
-                    fv[j] = 0.0
-                q = front
-                for o in range(2 * half):
-                    t = taps[i, o]
-                    for j in range(N_CORNER):
-                        fv[j] += t * ring[i, q, 0, j]
-                    q = ring_row(q - 1, length)
-                y = fv[0] - ring[i, rear, 1, 0]
-                for j in range(1, N_CORNER):
-                    v = ring[i, rear, 1, j]
-                    arow[j - 1] = v
-                    zrow[j - 1] = v
-                    arow[N_CORNER - 1 + j - 1] = -fv[j]
-                    zrow[N_CORNER - 1 + j - 1] = -fv[j]
-                # Instrument of the wheel-acceleration columns: 5-point second difference of
-                # the instrument-band wheel displacement around the same instants.
-                w_rear = 0.0
-                w_front = 0.0
-                for st in range(5):
-                    w_rear += _STENCIL[st] * iring[i, ring_row(rear + 2 - st, length), 1]
-                    v = 0.0
-                    q = ring_row(front + 2 - st, length)
-                    for o in range(2 * half):
-                        v += taps[i, o] * iring[i, q, 0]
-                        q = ring_row(q - 1, length)
-                    w_front += _STENCIL[st] * v
-                zrow[0] = w_rear / (12.0 * dt * dt)
-                zrow[N_CORNER - 1] = -w_front / (12.0 * dt * dt)
-                for j in range(N_FREE):
-                    d_ay[i, j] = lam_d * d_ay[i, j] + arow[j] * y
-                    d_zy[i, j] = lam_d * d_zy[i, j] + zrow[j] * y
-                    for q in range(N_FREE):
-                        d_za[i, j, q] = lam_d * d_za[i, j, q] + zrow[j] * arow[q]
-                    for q in range(j, N_FREE):
-                        d_aa[i, j, q] = lam_d * d_aa[i, j, q] + arow[j] * arow[q]
-                d_yy[i] = lam_d * d_yy[i] + y * y
                 dstate[i, _D_ROWS] += 1.0
             if k >= cfg.body_start and (k - int(cfg.body_start)) % refit == 0:
+                _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
+                            iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
+                            d_ay, d_yy, arow, zrow, fv)
                 if _refit_body(i, cfg.ridge, b_aa, b_ay, gain, body_ok):
                     frows[i, 1] = frows[i, 0]
             if (k >= cfg.track_start and (k - int(cfg.track_start)) % refit == 0
                     and dstate[i, _D_CAND_ROWS] >= cfg.track_start - cfg.delay_start):
+                _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
+                            iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
+                            d_ay, d_yy, arow, zrow, fv)
                 _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy,
-                             length - 2.0 * lead - 8.0)
+                             reach - 2.0 * lead - 8.0)
             if (k >= cfg.warmup and (k - int(cfg.warmup)) % refit == 0
                     and (dstate[i, _D_ROWS] >= cfg.min_rows
                          or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows))):
+                _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
+                            iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
+                            d_ay, d_yy, arow, zrow, fv)
                 _refit_delay(i, cfg.ridge, cfg.iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
                              ready)
+            if pend[i] == hbuf.shape[1]:
+                _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
+                            iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
+                            d_ay, d_yy, arow, zrow, fv)
             preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
             blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
             for c in range(out.shape[1]):  # never hand out a non-finite value

@@ -355,6 +355,31 @@ def test_a_sequence_update_is_the_updates_one_sample_at_a_time(passive, n_envs):
                                       stepped.update(idx, s, f, speed), err_msg=f"step {k}")
 
 
+@pytest.mark.parametrize("policy", ["passive", "random"])
+def test_the_fits_rows_in_batches_give_the_row_by_row_fits(passive, policy):
+    """The fits' normal equations take each step's rows in batches (ROW_BUFFER steps at
+    most, and before every solve); an estimator whose batches hold one step, each
+    accumulated at the end of its step, gives the same estimates, delays and fits to the
+    bit, through the body fit's first solves, the delay's moves and the force's entry."""
+    from estimators.online_kernel import _N_BODY_ROW
+
+    sens, force, _ = passive if policy == "passive" else stream("B", 27.0, "random", 30.0,
+                                                                 seed=4, start=12.0)
+    speed = 25.0 if policy == "passive" else 27.0
+    batched, row_by_row = make_est(), make_est()
+    row_by_row._hbuf = np.zeros((1, 1, _N_BODY_ROW))
+    row_by_row._state = row_by_row._make_state()
+    idx, v = np.array([0]), np.array([speed])
+    for k in range(len(sens)):
+        np.testing.assert_array_equal(
+            batched.update(idx, sens[k:k + 1], force[k:k + 1], v),
+            row_by_row.update(idx, sens[k:k + 1], force[k:k + 1], v), err_msg=f"step {k}")
+    assert batched.ready[0]
+    np.testing.assert_array_equal(batched.coefficients, row_by_row.coefficients)
+    np.testing.assert_array_equal(batched.body_gain, row_by_row.body_gain)
+    np.testing.assert_array_equal(batched.delay, row_by_row.delay)
+
+
 def test_a_bad_sequence_update_is_a_value_error_that_changes_nothing(passive):
     sens, force, _ = passive
     est = make_est(n_envs=2)
