@@ -78,7 +78,9 @@ _STENCIL = np.array([-1.0, 16.0, -30.0, 16.0, -1.0])  # 12 dt^2 x'' (5-point, 4t
 # cache over the batch instead of being streamed through it at every step. A pending step
 # keeps its body-fit row (the 11 high-passed regressors and the two high-passed mount
 # accelerations); its candidate and delay rows are read from the rings, which hold
-# ROW_BUFFER rows more than the reads need.
+# ROW_BUFFER rows more than the reads need. The rings take each step's corner channels as
+# they are; the fit-band and instrument-band filters run over the pending rows first, in
+# time order, when they are accumulated.
 ROW_BUFFER = 64
 _N_BODY_ROW = N_BODY + 2
 
@@ -390,14 +392,24 @@ structref.define_proxy(_KernelState, _KernelStateType, list(_STATE_FIELDS))
 
 @njit(cache=True, nogil=True)
 def _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring, iring, taps,
-                k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa, d_ay, d_yy, arow, zrow, fv):
+                k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa, d_ay, d_yy, arow, zrow, fv,
+                fit_sos, zb_at, ins_sos, zi_at):
     """Accumulate member i's pending rows (``pend[i]`` steps, oldest first) into the
     body-fit, candidate-lag and delay-fit normal equations, as each step would have; the
-    steps' counters in ``dstate`` were advanced when they ran."""
+    steps' counters in ``dstate`` were advanced when they ran. First the pending steps'
+    ring rows are passed through the fit-band and instrument-band filters (in time order;
+    the rings hold them unfiltered until then)."""
     n = pend[i]
     lam_b = cfg.lam_body
     lam_d = cfg.lam_delay
     lam_x = cfg.lam_candidates
+    for j in range(n):
+        p = (pos[i] - n + j) % length
+        for c in range(2):
+            for m in range(N_CORNER):
+                ring[i, p, c, m] = sos_step_at(fit_sos, zb_at, (2 * i + c) * N_CORNER + m,
+                                               ring[i, p, c, m])
+            iring[i, p, c] = sos_step_at(ins_sos, zi_at, 2 * i + c, iring[i, p, c])
     for j in range(n):
         for a in range(N_BODY):
             ha = hbuf[i, j, a]
@@ -606,9 +618,8 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                 est = 0.0
                 for j in range(N_CORNER):
                     est += coef[i, c, j] * x[c, j]
-                    ring[i, p, c, j] = sos_step_at(fit_sos, zb_at, (2 * i + c) * N_CORNER + j,
-                                                   x[c, j])
-                iring[i, p, c] = sos_step_at(ins_sos, zi_at, 2 * i + c, x[c, 0])
+                    ring[i, p, c, j] = x[c, j]  # filtered when the rows are accumulated
+                iring[i, p, c] = x[c, 0]
                 out[r, c] = est
             ering[i, p] = out[r, 0]
             pos[i] = (p + 1) % length
@@ -622,14 +633,14 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
             if k >= cfg.body_start and (k - int(cfg.body_start)) % refit == 0:
                 _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
                             iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
-                            d_ay, d_yy, arow, zrow, fv)
+                            d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
                 if _refit_body(i, cfg.ridge, b_aa, b_ay, gain, body_ok):
                     frows[i, 1] = frows[i, 0]
             if (k >= cfg.track_start and (k - int(cfg.track_start)) % refit == 0
                     and dstate[i, _D_CAND_ROWS] >= cfg.track_start - cfg.delay_start):
                 _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
                             iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
-                            d_ay, d_yy, arow, zrow, fv)
+                            d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
                 _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy,
                              reach - 2.0 * lead - 8.0)
             if (k >= cfg.warmup and (k - int(cfg.warmup)) % refit == 0
@@ -637,13 +648,13 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
                          or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows))):
                 _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
                             iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
-                            d_ay, d_yy, arow, zrow, fv)
+                            d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
                 _refit_delay(i, cfg.ridge, cfg.iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
                              ready)
             if pend[i] == hbuf.shape[1]:
                 _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
                             iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
-                            d_ay, d_yy, arow, zrow, fv)
+                            d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
             preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
             blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
             for c in range(out.shape[1]):  # never hand out a non-finite value
