@@ -97,8 +97,9 @@ Streaming and cadence
 Each step adds one row to running normal equations with exponential forgetting (time
 constant ``memory``: a sliding window of that length); every ``refit_every`` seconds the
 small systems (11 x 11 body, 8 x 8 delay) are solved in the kernel. The rows are added in
-batches, before each solve (the same sums in the same order: a speed measure,
-:data:`estimators.online_kernel.ROW_BUFFER`). The body fit starts at
+batches, before each solve and whenever :data:`estimators.online_kernel.ROW_BUFFER` (64)
+steps are pending: the same sums in the same order as a row at every step, with far less
+of the state touched per step. The body fit starts at
 once and is first solved at ``body_start``; delay rows are accumulated from
 ``body_start + settle`` (after the fit band's filters settle on the denoised signals); the
 delay fit is first solved, and ``ready`` set, at ``warmup`` seconds. Before that the

@@ -456,9 +456,9 @@ def _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring, ir
             fv[m] = 0.0
         q = front
         for o in range(2 * half):
-            t = taps[i, o]
+            tap = taps[i, o]
             for m in range(N_CORNER):
-                fv[m] += t * ring[i, q, 0, m]
+                fv[m] += tap * ring[i, q, 0, m]
             q = ring_row(q - 1, length)
         y = fv[0] - ring[i, rear, 1, 0]
         for m in range(1, N_CORNER):
@@ -515,8 +515,11 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
     accelerations (2)], 13..14 L/s^2 of the mount accelerations, 15..16 L/s of the forces,
     17..26 the corner channels' high-passes. zb (N, 2, 5, n_sec, 2) fit-band states;
     zi (N, 2, n_sec, 2) instrument-band states; zr (N, 1, 2) the reference high-pass
-    (``ref_sos``) of :func:`blend_reference`; ring (N, L, 2, 5) fit-band channels;
-    iring (N, L, 2) instrument stencil input; ering (N, L) front-estimate history; cand
+    (``ref_sos``) of :func:`blend_reference`; ring (N, L, 2, 5) the corner channels,
+    fit-band filtered up to the pending steps' rows (which hold them unfiltered); iring
+    (N, L, 2) the instrument stencil's input, likewise; ering (N, L) front-estimate
+    history; hbuf (N, ROW_BUFFER, 13) the pending steps' body-fit rows and pend (N,) their
+    number (:func:`_accumulate`); cand
     (N, 3, _N_PACK) the candidate-lag fits; dstate (N, 6) the delay state (``_D_*``
     columns); frows (N, 2) the rows with a non-zero force, forgotten as the body fit's rows
     (column 0), and their count at the body fit's last solve (column 1); eh (N, P + 1, 2)

@@ -28,8 +28,8 @@ corner relation, mean and standard deviation), each against the linearised vehic
 comparison only, the estimator never sees them). ``a_4``, the force's, is left out: a
 passive drive does not identify it.
 
-Writes ``results.md`` and ``results.json`` to ``--out`` (atomically) and prints the table.
-About 2 s.
+Writes ``results.md`` and ``results.json`` to ``--out`` (atomically) and prints the tables.
+About 3 s.
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ from experiments.online_quality import (
     ESTIMATOR,
     POLICIES,
     _band,
+    estimator_problem,
     run_episode,
     sample_bound,
     score_entries,
@@ -60,7 +61,15 @@ from experiments.online_quality import (
 from road_env.estimator import resolve_estimator
 from road_env.params import VehicleParams
 
-__all__ = ["ERROR_BANDS", "exact_read_entries", "main", "run"]
+__all__ = [
+    "COEFFICIENTS",
+    "ERROR_BANDS",
+    "exact_read_entries",
+    "linearised_coefficients",
+    "main",
+    "run",
+    "tables",
+]
 
 ERROR_BANDS = ((0.5, 2.0), (2.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, 35.0), (35.0, 49.0))
 """Bands of the front estimate's error [Hz] (the last one up to just below 50 Hz Nyquist)."""
@@ -144,7 +153,8 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
         if ep["terminated"]:
             raise RuntimeError(f"the {road_class}/{speed:g} m/s drive terminated: {ep['error']}")
     road, dt, lag_true = noisy["road"], noisy["dt"], noisy["lag"]
-    np.testing.assert_array_equal(road, clean["road"])  # the same road, whatever the noise
+    if not np.array_equal(road, clean["road"]):
+        raise RuntimeError("the drives with and without noise met different roads")
     n, k = len(road), int(round(score_seconds / dt))
     scores = [score_entries(road, ep["preview"], ep["preview_valid"], dt, score_seconds)
               for ep in (noisy, clean)]
@@ -180,7 +190,8 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
 
 
 def tables(results: dict[str, Any]) -> str:
-    """Markdown: the entries' MACs, then the front estimate's error by band."""
+    """Markdown: the entries' MACs, the front estimate's error by band, and the corner
+    coefficients against the vehicle's."""
     cols = [("observed", "observed"), ("no noise", "no_noise"),
             ("read of exact samples", "exact_read"),
             ("same, estimator's delay", "exact_read_estimated_delay"),
@@ -241,11 +252,16 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                  f"--episode-seconds ({args.episode_seconds:g})")
     if args.out.exists() and not args.out.is_dir():
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
+    if args.fit_band is not None:
+        problem = estimator_problem({"band": args.fit_band})
+        if problem:
+            ap.error(f"--fit-band {args.fit_band[0]:g},{args.fit_band[1]:g}: {problem}")
     results = run(args.road_class, args.speed, args.policy, args.seed, args.episode_seconds,
                   args.score_seconds, args.fit_band)
     about = (f"Class {args.road_class}, {args.speed:g} m/s, {args.policy}, seed {args.seed}: "
              "MAC of every valid rear-preview entry against the oracle's over the last "
-             f"{args.score_seconds:g} s, then the front estimate's error by band.")
+             f"{args.score_seconds:g} s, then the front estimate's error by band and the "
+             "corner coefficients the estimator used against the linearised vehicle's.")
     publish_table(args.out, "Where the preview entries' error comes from",
                   command_line(ap, argv), about, tables(results), results)
     return results

@@ -88,6 +88,7 @@ __all__ = [
     "POLICIES",
     "SKYHOOK_C",
     "TARGET_MAC",
+    "estimator_problem",
     "main",
     "run",
     "run_episode",
@@ -516,6 +517,29 @@ def run(
             "seconds": time.perf_counter() - start}
 
 
+def estimator_problem(options: dict[str, Any], estimator: str = ESTIMATOR) -> str | None:
+    """Why ``estimator`` cannot be built with ``options`` (on the paper's car at the env's
+    time steps), or None when it can: the check of the command-line options before any
+    output is written."""
+    from road_env.estimator import resolve_estimator
+    from road_env.params import VehicleParams
+
+    try:
+        resolve_estimator(estimator)(n_envs=1, sim_dt=1e-3, control_dt=0.01,
+                                     params=VehicleParams.paper(), preview_steps=10,
+                                     **options)
+    except (TypeError, ValueError) as err:
+        return str(err)
+    return None
+
+
+def _shown_option(value: float | tuple[float, float]) -> str:
+    """An option's value as typed: ``LO,HI`` for a band, else the number."""
+    if isinstance(value, tuple):
+        return ",".join(f"{v:g}" for v in value)
+    return f"{value:g}"
+
+
 def _fmt(x: float | None) -> str:
     """Three decimals, or "fail" for a cell whose episode terminated early (``None``)."""
     return "fail" if x is None else f"{x:.3f}"
@@ -745,12 +769,19 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                  f"--episode-seconds ({args.episode_seconds:g})")
     if args.out.exists() and not args.out.is_dir():
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
-    args.out.mkdir(parents=True, exist_ok=True)
     options = {} if args.instrument_band is None else {"instrument_band": args.instrument_band}
     if args.fit_band is not None:
         options["band"] = args.fit_band
     if args.preview_hp is not None:
         options["preview_hp"] = args.preview_hp
+    if options:
+        problem = estimator_problem(options, args.estimator)
+        if problem:
+            given = ", ".join(f"--{flag} {_shown_option(value)}" for flag, value in (
+                ("instrument-band", args.instrument_band), ("fit-band", args.fit_band),
+                ("preview-hp", args.preview_hp)) if value is not None)
+            ap.error(f"{given}: {problem}")
+    args.out.mkdir(parents=True, exist_ok=True)
     results = run(args.classes, args.speeds, args.policies, args.seed, args.episode_seconds,
                   args.score_seconds, args.sensor_noise,
                   progress=lambda msg: print(msg, flush=True), estimator_options=options,

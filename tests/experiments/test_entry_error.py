@@ -72,8 +72,10 @@ def test_one_short_cell(tmp_path, capsys):
     (["--score-seconds", "50", "--episode-seconds", "40"], "--score-seconds"),
     (["--seed", "-1"], "--seed"),
     (["--speed", "0"], "--speed"),
+    (["--fit-band", "0.01,20"], "--fit-band 0.01,20: f_hp"),
 ])
 def test_bad_input_names_the_option(tmp_path, capsys, argv, message):
     with pytest.raises(SystemExit):
-        main(argv + ["--out", str(tmp_path)])
+        main(argv + ["--out", str(tmp_path / "out")])
     assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -91,6 +91,8 @@ def test_summary_marks_failed_cells():
     (["--instrument-band", "5"], "LO,HI"),
     (["--instrument-band", "12,6"], "0 < LO < HI"),
     (["--fit-band", "20,0.5"], "0 < LO < HI"),
+    (["--fit-band", "0.5,60"], "--fit-band 0.5,60: band must satisfy"),
+    (["--instrument-band", "6,12", "--preview-hp", "0.6"], "--preview-hp 0.6: preview_hp"),
 ])
 def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as err:
