@@ -633,31 +633,24 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
             if k > cfg.delay_start:  # the step's candidate and delay rows, pending
                 dstate[i, _D_CAND_ROWS] += 1.0
                 dstate[i, _D_ROWS] += 1.0
-            if k >= cfg.body_start and (k - int(cfg.body_start)) % refit == 0:
+            body_due = k >= cfg.body_start and (k - int(cfg.body_start)) % refit == 0
+            track_due = k >= cfg.track_start and (k - int(cfg.track_start)) % refit == 0
+            delay_due = k >= cfg.warmup and (k - int(cfg.warmup)) % refit == 0
+            if body_due or track_due or delay_due or pend[i] == hbuf.shape[1]:
+                # Every row up to this step is in before any solve reads the sums.
                 _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
                             iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
                             d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
+            if body_due:
                 if _refit_body(i, cfg.ridge, b_aa, b_ay, gain, body_ok):
                     frows[i, 1] = frows[i, 0]
-            if (k >= cfg.track_start and (k - int(cfg.track_start)) % refit == 0
-                    and dstate[i, _D_CAND_ROWS] >= cfg.track_start - cfg.delay_start):
-                _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
-                            iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
-                            d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
+            if track_due and dstate[i, _D_CAND_ROWS] >= cfg.track_start - cfg.delay_start:
                 _track_delay(i, cfg, taps, k0, dstate, cand, d_za, d_zy, d_aa, d_ay, d_yy,
                              reach - 2.0 * lead - 8.0)
-            if (k >= cfg.warmup and (k - int(cfg.warmup)) % refit == 0
-                    and (dstate[i, _D_ROWS] >= cfg.min_rows
-                         or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows))):
-                _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
-                            iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
-                            d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
+            if delay_due and (dstate[i, _D_ROWS] >= cfg.min_rows
+                              or (not ready[i] and dstate[i, _D_ROWS] >= 0.25 * cfg.min_rows)):
                 _refit_delay(i, cfg.ridge, cfg.iv_guard, d_za, d_zy, d_aa, d_ay, d_yy, coef,
                              ready)
-            if pend[i] == hbuf.shape[1]:
-                _accumulate(i, cfg, length, lead, half, dt, hbuf, pend, steps, pos, ring,
-                            iring, taps, k0, dstate, cand, b_aa, b_ay, d_za, d_zy, d_aa,
-                            d_ay, d_yy, arow, zrow, fv, fit_sos, zb_at, ins_sos, zi_at)
             preview_from_history(ering, i, p, count[i] - 1, dstate[i, _D_LAG], out, r)
             blend_reference(out, r, dstate[i, _D_LAG], ref_sos, zr, i, cfg.rear_blend > 0.0)
             for c in range(out.shape[1]):  # never hand out a non-finite value

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -53,6 +52,7 @@ from experiments.online_quality import (
     ESTIMATOR,
     POLICIES,
     _band,
+    _positive,
     estimator_problem,
     run_episode,
     sample_bound,
@@ -222,13 +222,6 @@ def tables(results: dict[str, Any]) -> str:
     lines += ["", f"Wheelbase delay: true {d['true']:.3f} samples, the estimator's mean over "
               f"the scored tail {d['estimated_mean']:.3f}."]
     return "\n".join(lines)
-
-
-def _positive(text: str) -> float:
-    value = float(text)
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
 
 
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
