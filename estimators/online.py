@@ -50,7 +50,10 @@ Physics used (no vehicle parameter is read except the wheelbase)
   rear wheel reads the front road ``tau = wheelbase / speed`` later,
   ``c_r^T x_r(t) = c_f^T x_f(t - tau)``, coefficient 1 on ``z_w`` (the scale rule).
   Fit on signals band-passed to ``band`` (default 0.5-20 Hz, causal Butterworth: the same
-  filter on every channel, so the relation still holds), evaluated ``lead`` samples in the
+  filter on every channel, so the relation still holds), optionally followed by a low shelf
+  (``fit_shelf``) that weighs the rows' content below its corner less: there the rows carry
+  most of their power and the double integrations' slow error, while the wheel-hop
+  coefficients are set above it (docs/estimation-tuning.md). Evaluated ``lead`` samples in the
   past so that the fractional delay ``tau / control_dt`` is applied by a symmetric
   Kaiser-windowed sinc FIR of ``2 lead`` taps using past samples only.
 * **Delay estimate** (blind, online): the measured speed carries an odometry bias, so
@@ -144,7 +147,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import butter
+from scipy.signal import bilinear, butter
 
 from road_env.layout import record
 from road_env.validation import check_nonnegative, check_positive
@@ -200,6 +203,19 @@ def _shown(speed: np.ndarray) -> np.ndarray:
     return bad if bad.size else speed.min(keepdims=True).ravel()
 
 
+def _fit_sections(band: tuple[float, float], shelf: tuple[float, float] | None,
+                  dt: float) -> NDArray[np.float64]:
+    """Second-order sections of the fit's filter: the Butterworth band pass (order 4
+    prototype) and, if ``shelf`` is ``(corner, gain)``, the low shelf
+    ``(s + gain w_c) / (s + w_c)`` (bilinear, ``w_c = 2 pi corner``)."""
+    sos = butter(4, band, btype="band", fs=1 / dt, output="sos")
+    if shelf is not None:
+        wc = 2.0 * math.pi * shelf[0]
+        b, a = bilinear([1.0, shelf[1] * wc], [1.0, wc], fs=1 / dt)
+        sos = np.vstack([sos, [b[0] / a[0], b[1] / a[0], 0.0, 1.0, a[1] / a[0], 0.0]])
+    return np.ascontiguousarray(sos)
+
+
 class OnlineRoadEstimator:
     """Causal blind road estimator, batched over ``n_envs`` (a ``RoadEstimator``).
 
@@ -217,6 +233,11 @@ class OnlineRoadEstimator:
         P, the number of rear-preview columns returned by :meth:`update`.
     band : (float, float), default (0.5, 20.0)
         Pass band of the delay fit [Hz] (causal Butterworth, order 4 prototype).
+    fit_shelf : (float, float) or None, default None
+        ``(corner [Hz], gain)`` of a first-order low shelf after the fit band, the same on
+        every channel: the rows' content below the corner counts ``gain`` times (0 < gain
+        < 1), above it fully, so that the low band, where the double integrations' error
+        is largest, weighs less in the fit without being removed from it. None: no shelf.
     instrument_band : (float, float), default (6.0, 12.0)
         Band of the wheel displacement whose second difference instruments the wheel
         acceleration [Hz].
@@ -293,6 +314,7 @@ class OnlineRoadEstimator:
     def __init__(
         self, n_envs: int, sim_dt: float, control_dt: float, params: Any,
         preview_steps: int, *, band: tuple[float, float] = (0.5, 20.0),
+        fit_shelf: tuple[float, float] | None = None,
         instrument_band: tuple[float, float] = (6.0, 12.0), refit_every: float = 0.5,
         body_start: float = 2.0, settle: float = 2.0, warmup: float = 10.0,
         memory: float = 60.0, f_hp: float = 0.02, lead: int = 8, iv_guard: float = 10.0,
@@ -327,6 +349,10 @@ class OnlineRoadEstimator:
         for name, b in (("band", band), ("instrument_band", instrument_band)):
             if not (len(b) == 2 and 0 < b[0] < b[1] < nyq):
                 raise ValueError(f"{name} must satisfy 0 < low < high < {nyq:g} Hz; got {b!r}")
+        if fit_shelf is not None and not (
+                len(fit_shelf) == 2 and 0.0 < fit_shelf[0] < nyq and 0.0 < fit_shelf[1] < 1.0):
+            raise ValueError("fit_shelf must be None or (corner, gain) with 0 < corner < "
+                             f"{nyq:g} Hz and 0 < gain < 1; got {fit_shelf!r}")
         if f_hp >= band[0]:
             raise ValueError(f"f_hp ({f_hp!r} Hz) must be below the fit band ({band[0]!r} Hz)")
         if rear_hp >= nyq:
@@ -346,6 +372,7 @@ class OnlineRoadEstimator:
         self.wheelbase = check_positive("params.wheelbase", float(params.wheelbase))
         self.min_speed = float(min_speed)
         self.options = {"band": tuple(map(float, band)),
+                        "fit_shelf": None if fit_shelf is None else tuple(map(float, fit_shelf)),
                         "instrument_band": tuple(map(float, instrument_band)),
                         "refit_every": float(refit_every), "body_start": float(body_start),
                         "settle": float(settle), "warmup": float(warmup),
@@ -372,8 +399,7 @@ class OnlineRoadEstimator:
             force_rows=float(force_data / dt), rear_blend=1.0 if rear_hp > 0.0 else 0.0,
             entry_pole=math.exp(-2.0 * math.pi * preview_hp * dt)))
         self._bq = _sections(f_hp, dt)
-        self._fit_sos = np.ascontiguousarray(butter(4, band, btype="band", fs=1 / dt,
-                                                    output="sos"))
+        self._fit_sos = _fit_sections(band, fit_shelf, dt)
         self._ins_sos = np.ascontiguousarray(butter(4, instrument_band, btype="band",
                                                     fs=1 / dt, output="sos"))
         # The reference's high-pass (a pass-through placeholder when rear_hp is 0: unused).

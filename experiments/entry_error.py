@@ -7,7 +7,7 @@ the exact 100 Hz samples reaches. Where an entry misses 0.9 but its sample bound
 something between the exact samples and the observation costs the difference. This command
 separates the candidates on one drive (``--class``, ``--speed``, ``--policy``, ``--seed`` as
 in the quality command; the default estimator ``wheel_eom_delay``, its defaults but for the
-fit band ``--fit-band``):
+fit band ``--fit-band`` and the fit's low shelf ``--fit-shelf``):
 
 * ``observed``: the entries as the agent sees them (sensor noise x1, the registered id's).
 * ``no noise``: the same drive with ``sensor_noise=0`` (the road is the same: the noise has
@@ -53,10 +53,13 @@ from experiments.online_quality import (
     POLICIES,
     _band,
     _positive,
+    _shelf,
+    _shown_option,
     estimator_problem,
     run_episode,
     sample_bound,
     score_entries,
+    shelf_option,
 )
 from road_env.estimator import resolve_estimator
 from road_env.params import VehicleParams
@@ -125,9 +128,10 @@ def _band_rms(x: NDArray, dt: float, k: int) -> list[float]:
 
 def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", seed: int = 4,
         episode_seconds: float = 60.0, score_seconds: float = 40.0,
-        fit_band: tuple[float, float] | None = None) -> dict[str, Any]:
+        options: dict[str, Any] | None = None) -> dict[str, Any]:
     """Drive the cell with noise x1 and without; score every entry valid in both.
-    ``fit_band`` [Hz] is the estimator's ``band`` (None: its default).
+    ``options`` are the estimator's keyword arguments (``band``, ``fit_shelf``; none: its
+    defaults).
 
     Returns
     -------
@@ -143,8 +147,8 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
     """
     start = time.perf_counter()
     factory: Any = ESTIMATOR
-    if fit_band is not None:
-        factory = functools.partial(resolve_estimator(ESTIMATOR), band=tuple(fit_band))
+    if options:
+        factory = functools.partial(resolve_estimator(ESTIMATOR), **options)
     noisy = run_episode(road_class, speed, policy, seed, episode_seconds, 1.0,
                         estimator=factory)
     clean = run_episode(road_class, speed, policy, seed, episode_seconds, 0.0,
@@ -176,7 +180,7 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
         out["sample_bound"].append(sample_bound(road, lag_true, i, t))
     return {"class": road_class, "speed": float(speed), "policy": policy, "seed": seed,
             "episode_seconds": episode_seconds, "score_seconds": score_seconds,
-            "estimator": ESTIMATOR, "fit_band": None if fit_band is None else list(fit_band),
+            "estimator": ESTIMATOR, "estimator_options": dict(options or {}),
             "entries": entries, **out,
             "delay": {"true": lag_true, "estimated_mean": float(lag_est[-k:].mean())},
             "error_bands": [list(b) for b in ERROR_BANDS],
@@ -236,6 +240,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--score-seconds", type=_positive, default=40.0)
     ap.add_argument("--fit-band", type=_band, default=None, metavar="LO,HI",
                     help="the estimator's fit band [Hz] (its default, 0.5,20)")
+    ap.add_argument("--fit-shelf", type=_shelf, default=None, metavar="HZ,GAIN",
+                    help="the estimator's fit_shelf: content below HZ weighted by GAIN; "
+                         "none = no shelf (its default)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
     if args.seed < 0:
@@ -245,12 +252,18 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                  f"--episode-seconds ({args.episode_seconds:g})")
     if args.out.exists() and not args.out.is_dir():
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
+    options: dict[str, Any] = {}
     if args.fit_band is not None:
-        problem = estimator_problem({"band": args.fit_band})
-        if problem:
-            ap.error(f"--fit-band {args.fit_band[0]:g},{args.fit_band[1]:g}: {problem}")
+        options["band"] = args.fit_band
+    if args.fit_shelf is not None:
+        options["fit_shelf"] = shelf_option(args.fit_shelf)
+    problem = estimator_problem(options) if options else None
+    if problem:
+        given = ", ".join(f"--{flag} {_shown_option(value)}" for flag, value in (
+            ("fit-band", args.fit_band), ("fit-shelf", args.fit_shelf)) if value is not None)
+        ap.error(f"{given}: {problem}")
     results = run(args.road_class, args.speed, args.policy, args.seed, args.episode_seconds,
-                  args.score_seconds, args.fit_band)
+                  args.score_seconds, options)
     about = (f"Class {args.road_class}, {args.speed:g} m/s, {args.policy}, seed {args.seed}: "
              "MAC of every valid rear-preview entry against the oracle's over the last "
              f"{args.score_seconds:g} s, then the front estimate's error by band and the "

@@ -533,8 +533,10 @@ def estimator_problem(options: dict[str, Any], estimator: str = ESTIMATOR) -> st
     return None
 
 
-def _shown_option(value: float | tuple[float, float]) -> str:
-    """An option's value as typed: ``LO,HI`` for a band, else the number."""
+def _shown_option(value: float | str | tuple[float, float]) -> str:
+    """An option's value as typed: ``LO,HI`` for a band, a word as it is, else the number."""
+    if isinstance(value, str):
+        return value
     if isinstance(value, tuple):
         return ",".join(f"{v:g}" for v in value)
     return f"{value:g}"
@@ -668,6 +670,25 @@ def _band(text: str) -> tuple[float, float]:
     return lo, hi
 
 
+def _shelf(text: str) -> tuple[float, float] | str:
+    """``HZ,GAIN`` of a fit shelf, or ``none`` (no shelf)."""
+    if text.strip().lower() == "none":
+        return "none"
+    try:
+        corner, gain = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be HZ,GAIN, e.g. 2,0.25, or none; got {text!r}") from None
+    if not (math.isfinite(corner) and corner > 0.0 and 0.0 < gain < 1.0):
+        raise argparse.ArgumentTypeError(f"must be HZ > 0 and 0 < GAIN < 1; got {text!r}")
+    return corner, gain
+
+
+def shelf_option(value: tuple[float, float] | str) -> tuple[float, float] | None:
+    """The estimator's ``fit_shelf`` for a parsed ``--fit-shelf`` (``none``: None)."""
+    return None if value == "none" else value
+
+
 def _policies(text: str) -> tuple[str, ...]:
     names = tuple(p.strip() for p in text.split(","))
     bad = [p for p in names if p not in POLICIES]
@@ -755,6 +776,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     help="wheel_eom_delay's instrument_band [Hz] (its default, 6,12)")
     ap.add_argument("--fit-band", type=_band, default=None, metavar="LO,HI",
                     help="wheel_eom_delay's band, the fit band [Hz] (its default, 0.5,20)")
+    ap.add_argument("--fit-shelf", type=_shelf, default=None, metavar="HZ,GAIN",
+                    help="wheel_eom_delay's fit_shelf: a low shelf after the fit band, "
+                         "content below HZ weighted by GAIN; none = no shelf (its default)")
     ap.add_argument("--preview-hp", type=_non_negative, default=None, metavar="HZ",
                     help="wheel_eom_delay's preview_hp [Hz], 0 = off (its default)")
     ap.add_argument("--estimator", type=_estimator, default=ESTIMATOR,
@@ -772,6 +796,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     options = {} if args.instrument_band is None else {"instrument_band": args.instrument_band}
     if args.fit_band is not None:
         options["band"] = args.fit_band
+    if args.fit_shelf is not None:
+        options["fit_shelf"] = shelf_option(args.fit_shelf)
     if args.preview_hp is not None:
         options["preview_hp"] = args.preview_hp
     if options:
@@ -779,7 +805,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         if problem:
             given = ", ".join(f"--{flag} {_shown_option(value)}" for flag, value in (
                 ("instrument-band", args.instrument_band), ("fit-band", args.fit_band),
-                ("preview-hp", args.preview_hp)) if value is not None)
+                ("fit-shelf", args.fit_shelf), ("preview-hp", args.preview_hp))
+                if value is not None)
             ap.error(f"{given}: {problem}")
     args.out.mkdir(parents=True, exist_ok=True)
     results = run(args.classes, args.speeds, args.policies, args.seed, args.episode_seconds,

@@ -453,3 +453,45 @@ def test_the_preview_high_pass_restarts_at_reset_and_survives_a_pickle(passive):
              copy.update(idx, sens[k:k + 1], force[k:k + 1], v)) for k in range(half, half + 50)]
     for a, b in tail:
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("fit_shelf", [(0.0, 0.25), (2.0, 0.0), (2.0, 1.0), (60.0, 0.5),
+                                       (float("nan"), 0.5), (2.0, float("inf")), (2.0,)])
+def test_bad_fit_shelf_is_a_value_error(fit_shelf):
+    with pytest.raises(ValueError, match="fit_shelf"):
+        make_est(fit_shelf=fit_shelf)
+
+
+def test_the_fit_shelf_weights_the_low_band_by_its_gain():
+    """The fit's filter with a shelf is the band pass times the analytic first-order low
+    shelf ``(s + g w_c) / (s + w_c)``: ``g`` well below the corner, 1 well above it."""
+    from scipy.signal import sosfreqz
+
+    from estimators.online import _fit_sections
+
+    f = np.array([0.6, 1.0, 2.0, 5.0, 10.0, 18.0])
+    band = _fit_sections((0.5, 20.0), None, DT)
+    for corner, gain in ((2.0, 0.25), (3.0, 0.1)):
+        shelved = _fit_sections((0.5, 20.0), (corner, gain), DT)
+        assert shelved.shape[0] == band.shape[0] + 1
+        ratio = (sosfreqz(shelved, worN=f, fs=1 / DT)[1]
+                 / sosfreqz(band, worN=f, fs=1 / DT)[1])
+        s = 2j * np.pi * f
+        wc = 2 * np.pi * corner
+        np.testing.assert_allclose(ratio, (s + gain * wc) / (s + wc), rtol=0.02)
+    est = make_est(fit_shelf=(2, 0.25))
+    assert est.options["fit_shelf"] == (2.0, 0.25)
+    assert make_est().options["fit_shelf"] is None
+
+
+def test_the_fit_shelf_changes_the_fit_only(passive):
+    """The shelf filters the rows of the delay and candidate-lag fits, not the estimate's
+    channels: before the first delay move (6 s: body_start + settle + delay_track) the
+    outputs are the same; after the first delay fit (10 s) the estimates differ."""
+    sens, force, _ = passive
+    plain = run(make_est(), sens, force, 25.0)
+    shelved = run(make_est(fit_shelf=(2.0, 0.25)), sens, force, 25.0)
+    first_move, first_fit = round(6.0 / DT), round(10.0 / DT)
+    np.testing.assert_array_equal(shelved[:first_move - 1], plain[:first_move - 1])
+    assert np.abs(shelved[first_move - 1] - plain[first_move - 1]).max() > 0.0
+    assert np.abs(shelved[first_fit + 100:, :2] - plain[first_fit + 100:, :2]).max() > 1e-5

@@ -73,6 +73,9 @@ def test_one_short_cell(tmp_path, capsys):
     (["--seed", "-1"], "--seed"),
     (["--speed", "0"], "--speed"),
     (["--fit-band", "0.01,20"], "--fit-band 0.01,20: f_hp"),
+    (["--fit-shelf", "2,0.25", "--fit-band", "0.01,20"],
+     "--fit-band 0.01,20, --fit-shelf 2,0.25: f_hp"),
+    (["--fit-shelf", "2,0"], "0 < GAIN < 1"),
 ])
 def test_bad_input_names_the_option(tmp_path, capsys, argv, message):
     with pytest.raises(SystemExit):

@@ -92,6 +92,9 @@ def test_summary_marks_failed_cells():
     (["--instrument-band", "12,6"], "0 < LO < HI"),
     (["--fit-band", "20,0.5"], "0 < LO < HI"),
     (["--fit-band", "0.5,60"], "--fit-band 0.5,60: band must satisfy"),
+    (["--fit-shelf", "2"], "HZ,GAIN"),
+    (["--fit-shelf", "2,1.5"], "0 < GAIN < 1"),
+    (["--fit-shelf", "80,0.5"], "--fit-shelf 80,0.5: fit_shelf must be"),
     (["--instrument-band", "6,12", "--preview-hp", "0.6"], "--preview-hp 0.6: preview_hp"),
 ])
 def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
@@ -103,13 +106,14 @@ def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
 
 
 def test_estimator_options_reach_the_estimator(tmp_path):
-    """--instrument-band and --fit-band change the estimate (and are recorded), their
-    defaults do not."""
+    """--instrument-band, --fit-band and --fit-shelf change the estimate (and are
+    recorded), their defaults do not."""
     args = ["--classes", "A", "--speeds", "25", "--policies", "skyhook", "--episode-seconds",
             "15", "--score-seconds", "5"]
     default = main(["--out", str(tmp_path / "a"), *args])
     for option, same_value, other_value in (("--instrument-band", "6,12", "2,12"),
-                                            ("--fit-band", "0.5,20", "0.5,25")):
+                                            ("--fit-band", "0.5,20", "0.5,25"),
+                                            ("--fit-shelf", "none", "2,0.25")):
         key = option[2:].replace("-", "_")
         key = "band" if key == "fit_band" else key
         same = main(["--out", str(tmp_path / "b"), *args, option, same_value])
