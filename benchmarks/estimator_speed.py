@@ -1,7 +1,8 @@
 """Cost of a road estimator (default ``wheel_eom_delay``), measured in one process.
 
-Run with ``python benchmarks/estimator_speed.py [--estimator NAME] [--baseline NAME]
-[--batch N]``. Prints, for the estimator and, when it is another one, the baseline
+Run with ``python benchmarks/estimator_speed.py [--estimator NAME] [--fit-shelf HZ,GAIN]
+[--baseline NAME] [--batch N]``. Prints, for the estimator (with ``--fit-shelf``: with that
+``fit_shelf``, an option of ``wheel_eom_delay``) and, when it is another one, the baseline
 (``wheel_eom_delay``):
 
 * estimator-only time per ``update`` call (n_envs = 1, one member per call as the single
@@ -19,7 +20,10 @@ that a shared machine's load reaches all of them alike.
 from __future__ import annotations
 
 import argparse
+import functools
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -47,10 +51,9 @@ def _record(seconds: float) -> tuple[np.ndarray, np.ndarray]:
     return sens, force
 
 
-def estimator_us(name: str, sens: np.ndarray, force: np.ndarray, n_envs: int,
-                 repeats: int) -> float:
+def estimator_us(factory: Callable[..., Any], sens: np.ndarray, force: np.ndarray,
+                 n_envs: int, repeats: int) -> float:
     """Best amortised microseconds per member and update over the recorded samples."""
-    factory = resolve_estimator(name)
     params = road_env.VehicleParams()
     idx = np.arange(n_envs)
     s_row = np.empty((n_envs, 9))
@@ -70,8 +73,8 @@ def estimator_us(name: str, sens: np.ndarray, force: np.ndarray, n_envs: int,
     return best / (len(sens) * n_envs) * 1e6
 
 
-def env_rate(observation: str, steps: int, name: str) -> float:
-    kw = {"estimator": name} if observation == "estimated" else {}
+def env_rate(observation: str, steps: int, factory: Callable[..., Any]) -> float:
+    kw = {"estimator": factory} if observation == "estimated" else {}
     env = HalfCarEnv(observation=observation, road_class="C", speed=25.0,
                      episode_seconds=steps * DT, sensor_noise=1.0, **kw)
     env.reset(seed=0)
@@ -87,26 +90,39 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--steps", type=int, default=3000, help="env steps per timed run")
     parser.add_argument("--estimator", default="wheel_eom_delay", help="registered name")
+    parser.add_argument("--fit-shelf", default=None, metavar="HZ,GAIN",
+                        help="measure the estimator with fit_shelf=(HZ, GAIN)")
     parser.add_argument("--baseline", default="wheel_eom_delay",
                         help="registered name the estimator's costs are compared with")
     parser.add_argument("--batch", type=int, default=1024, help="batch size (1024)")
     args = parser.parse_args()
-    names = list(dict.fromkeys([args.estimator, args.baseline]))
+    factories = {args.baseline: resolve_estimator(args.baseline)}
+    label = args.estimator
+    factory = resolve_estimator(args.estimator)
+    if args.fit_shelf is not None:
+        try:
+            corner, gain = (float(v) for v in args.fit_shelf.split(","))
+        except ValueError:
+            parser.error(f"--fit-shelf must be HZ,GAIN, e.g. 2,0.25; got {args.fit_shelf!r}")
+        label = f"{args.estimator} fit_shelf={corner:g},{gain:g}"
+        factory = functools.partial(factory, fit_shelf=(corner, gain))
+    factories = {label: factory, **factories}
+    names = list(factories)
     sens, force = _record(60.0)
     for name in names:  # compile / load the kernels, the solves' too
-        estimator_us(name, sens[:1100], force[:1100], 1, 1)
-        env_rate("estimated", 10, name)
+        estimator_us(factories[name], sens[:1100], force[:1100], 1, 1)
+        env_rate("estimated", 10, factories[name])
     one = dict.fromkeys(names, np.inf)
     batch = dict.fromkeys(names, np.inf)
     rates = dict.fromkeys(["blind", *names], 0.0)
     for _ in range(args.repeats):
         for name in names:
-            one[name] = min(one[name], estimator_us(name, sens, force, 1, 1))
-            batch[name] = min(batch[name], estimator_us(name, sens[:2000], force[:2000],
-                                                        args.batch, 1))
-        rates["blind"] = max(rates["blind"], env_rate("blind", args.steps, names[0]))
+            one[name] = min(one[name], estimator_us(factories[name], sens, force, 1, 1))
+            batch[name] = min(batch[name], estimator_us(factories[name], sens[:2000],
+                                                        force[:2000], args.batch, 1))
+        rates["blind"] = max(rates["blind"], env_rate("blind", args.steps, factories[names[0]]))
         for name in names:
-            rates[name] = max(rates[name], env_rate("estimated", args.steps, name))
+            rates[name] = max(rates[name], env_rate("estimated", args.steps, factories[name]))
     for name in names:
         print(f"estimator {name}")
         print(f"  update, n_envs=1:   {one[name]:7.2f} us per update (target <= 20)")
