@@ -2,14 +2,15 @@
 
 Run with ``python benchmarks/episode_profile.py [--observation blind] [--n-envs 1024]
 [--episodes 5]``: one ``gym.make_vec`` of the registered id with
-``vectorization_mode="vector_entry_point"``, a short first drive to compile and settle, then
-``reset(seed=0)`` (a new drive: its road and the 10 s warm-up) and ``--episodes`` episodes
-of zero actions with their autoresets, as the whole-episode rows of
-``benchmarks/speed.py``. Prints the wall time of the reset and of the steps, and within
-the steps the time of the road refills (the next ``ROAD_CHUNK_SECONDS`` of every car's
-road, generated as the cars drive), of the measurement-noise refills (each car's next
-``NOISE_BLOCK`` steps of normals, from its own generator) and of the road estimator, each
-timed around its call on the stepping thread (their own threads run inside it).
+``vectorization_mode="vector_entry_point"`` driven briefly and closed (the kernels
+compiled), then a new one timed from its ``reset(seed=0)`` (a new drive: its road and the
+10 s warm-up) through ``--episodes`` episodes of zero actions with their autoresets, the
+window of the whole-episode rows of ``benchmarks/speed.py``. Prints the wall time of the
+reset and of the steps, and within the steps the time of the road refills (the next
+``ROAD_CHUNK_SECONDS`` of every car's road, generated as the cars drive), of the
+measurement-noise refills (each car's next ``NOISE_BLOCK`` steps of normals, from its own
+generator) and of the road estimator, each timed around its call on the stepping thread
+(their own threads run inside it).
 """
 
 from __future__ import annotations
@@ -52,25 +53,32 @@ def main() -> None:
     for name in ("n_envs", "episodes"):
         if getattr(args, name) < 1:
             ap.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    env = gym.make_vec("road_env/HalfCar-v0", num_envs=args.n_envs,
-                       vectorization_mode="vector_entry_point", observation=args.observation)
     action = np.zeros((args.n_envs, 2))
+
+    def make() -> Any:
+        return gym.make_vec("road_env/HalfCar-v0", num_envs=args.n_envs,
+                            vectorization_mode="vector_entry_point",
+                            observation=args.observation)
+
+    env = make()
     env.reset(seed=1)
     for _ in range(200):
         env.step(action)
+    env.close()
+    env = make()
     core = env.unwrapped.core
     road = core._refill = _Timed(core._refill)
     noise_rows = core._refill_noise_rows
     noise = _Timed(core._threaded_rows)
     threaded = core._threaded_rows
 
-    def rows(fn: Callable[[np.ndarray], None], members: np.ndarray) -> None:
-        if fn == noise_rows:
+    def timed_threaded_rows(fn: Callable[[np.ndarray], None], members: np.ndarray) -> None:
+        if fn == noise_rows:  # the same bound method: the noise refill
             noise(fn, members)
         else:
             threaded(fn, members)
 
-    core._threaded_rows = rows
+    core._threaded_rows = timed_threaded_rows
     estimator = None
     if core.estimator is not None:
         estimator = core._estimate = _Timed(core._estimate)
@@ -78,7 +86,7 @@ def main() -> None:
     env.reset(seed=0)
     reset = time.perf_counter() - t0
     for timed in (road, noise, *(() if estimator is None else (estimator,))):
-        timed.seconds, timed.calls = 0.0, 0
+        timed.seconds, timed.calls = 0.0, 0  # the steps' share: the reset's refills are its own
     n_steps = args.episodes * core.n_steps
     t0 = time.perf_counter()
     for _ in range(n_steps):

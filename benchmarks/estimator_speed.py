@@ -104,8 +104,14 @@ def main() -> None:
             corner, gain = (float(v) for v in args.fit_shelf.split(","))
         except ValueError:
             parser.error(f"--fit-shelf must be HZ,GAIN, e.g. 2,0.25; got {args.fit_shelf!r}")
-        label = f"{args.estimator} fit_shelf={corner:g},{gain:g}"
         factory = functools.partial(factory, fit_shelf=(corner, gain))
+        try:  # a bad value, or an estimator without the option: an error before any timing
+            factory(n_envs=1, sim_dt=1e-3, control_dt=DT, params=road_env.VehicleParams(),
+                    preview_steps=10)
+        except (TypeError, ValueError) as err:
+            parser.error(f"--fit-shelf {args.fit_shelf} with --estimator {args.estimator}: "
+                         f"{err}")
+        label = f"{args.estimator} fit_shelf={corner:g},{gain:g}"
     factories = {label: factory, **factories}
     names = list(factories)
     sens, force = _record(60.0)

@@ -51,7 +51,7 @@ Physics used (no vehicle parameter is read except the wheelbase)
   ``c_r^T x_r(t) = c_f^T x_f(t - tau)``, coefficient 1 on ``z_w`` (the scale rule).
   Fit on signals band-passed to ``band`` (default 0.5-20 Hz, causal Butterworth: the same
   filter on every channel, so the relation still holds), optionally followed by a low shelf
-  (``fit_shelf``) that weighs the rows' content below its corner less: there the rows carry
+  (``fit_shelf``) that weighs the rows' low band less: there the rows carry
   most of their power and the double integrations' slow error, while the wheel-hop
   coefficients are set above it (docs/estimation-tuning.md). Evaluated ``lead`` samples in the
   past so that the fractional delay ``tau / control_dt`` is applied by a symmetric
@@ -235,9 +235,11 @@ class OnlineRoadEstimator:
         Pass band of the delay fit [Hz] (causal Butterworth, order 4 prototype).
     fit_shelf : (float, float) or None, default None
         ``(corner [Hz], gain)`` of a first-order low shelf after the fit band, the same on
-        every channel: the rows' content below the corner counts ``gain`` times (0 < gain
-        < 1), above it fully, so that the low band, where the double integrations' error
-        is largest, weighs less in the fit without being removed from it. None: no shelf.
+        every channel: ``(s + gain w_c) / (s + w_c)``, ``w_c = 2 pi corner`` (bilinear,
+        not prewarped), whose gain is ``gain`` (0 < gain < 1) well below
+        ``gain * corner``, ``sqrt((1 + gain^2) / 2)`` at the corner and 1 well above it,
+        so that the low band, where the double integrations' error is largest, weighs less
+        in the fit without being removed from it. None: no shelf.
     instrument_band : (float, float), default (6.0, 12.0)
         Band of the wheel displacement whose second difference instruments the wheel
         acceleration [Hz].
@@ -349,10 +351,16 @@ class OnlineRoadEstimator:
         for name, b in (("band", band), ("instrument_band", instrument_band)):
             if not (len(b) == 2 and 0 < b[0] < b[1] < nyq):
                 raise ValueError(f"{name} must satisfy 0 < low < high < {nyq:g} Hz; got {b!r}")
-        if fit_shelf is not None and not (
-                len(fit_shelf) == 2 and 0.0 < fit_shelf[0] < nyq and 0.0 < fit_shelf[1] < 1.0):
-            raise ValueError("fit_shelf must be None or (corner, gain) with 0 < corner < "
-                             f"{nyq:g} Hz and 0 < gain < 1; got {fit_shelf!r}")
+        if fit_shelf is not None:
+            shelf_error = ValueError("fit_shelf must be None or (corner, gain) with 0 < "
+                                     f"corner < {nyq:g} Hz and 0 < gain < 1; got {fit_shelf!r}")
+            try:
+                corner, gain = (float(v) for v in fit_shelf)
+            except (TypeError, ValueError):
+                raise shelf_error from None
+            if not (0.0 < corner < nyq and 0.0 < gain < 1.0):
+                raise shelf_error
+            fit_shelf = (corner, gain)
         if f_hp >= band[0]:
             raise ValueError(f"f_hp ({f_hp!r} Hz) must be below the fit band ({band[0]!r} Hz)")
         if rear_hp >= nyq:
@@ -372,7 +380,7 @@ class OnlineRoadEstimator:
         self.wheelbase = check_positive("params.wheelbase", float(params.wheelbase))
         self.min_speed = float(min_speed)
         self.options = {"band": tuple(map(float, band)),
-                        "fit_shelf": None if fit_shelf is None else tuple(map(float, fit_shelf)),
+                        "fit_shelf": fit_shelf,
                         "instrument_band": tuple(map(float, instrument_band)),
                         "refit_every": float(refit_every), "body_start": float(body_start),
                         "settle": float(settle), "warmup": float(warmup),

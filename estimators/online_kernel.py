@@ -513,18 +513,18 @@ def _update_kernel(idx, sensors, force, speed, min_speed, st, out):
 
     zf (N, 27, 2): single-biquad states: 0..12 high-pass of [body regressors (11), mount
     accelerations (2)], 13..14 L/s^2 of the mount accelerations, 15..16 L/s of the forces,
-    17..26 the corner channels' high-passes. zb (N, 2, 5, n_sec, 2) fit-band states;
-    zi (N, 2, n_sec, 2) instrument-band states; zr (N, 1, 2) the reference high-pass
-    (``ref_sos``) of :func:`blend_reference`; ring (N, L, 2, 5) the corner channels,
-    fit-band filtered up to the pending steps' rows (which hold them unfiltered); iring
-    (N, L, 2) the instrument stencil's input, likewise; ering (N, L) front-estimate
-    history; hbuf (N, ROW_BUFFER, 13) the pending steps' body-fit rows and pend (N,) their
-    number (:func:`_accumulate`); cand
-    (N, 3, _N_PACK) the candidate-lag fits; dstate (N, 6) the delay state (``_D_*``
-    columns); frows (N, 2) the rows with a non-zero force, forgotten as the body fit's rows
-    (column 0), and their count at the body fit's last solve (column 1); eh (N, P + 1, 2)
-    the entries' high-pass (:func:`high_pass_entries`): per entry (0 the front entry, m the
-    preview entry m) its last input and output.
+    17..26 the corner channels' high-passes. zb (N, 2, 5, n_fit, 2) the fit filter's
+    states (its n_fit sections); zi (N, 2, n_ins, 2) the instrument band's; zr (N, 1, 2)
+    the reference high-pass (``ref_sos``) of :func:`blend_reference`; ring (N, L, 2, 5)
+    the corner channels, fit-band filtered up to the pending steps' rows (which hold them
+    unfiltered); iring (N, L, 2) the instrument stencil's input, likewise; ering (N, L)
+    front-estimate history; hbuf (N, ROW_BUFFER, 13) the pending steps' body-fit rows and
+    pend (N,) their number (:func:`_accumulate`); cand (N, 3, _N_PACK) the candidate-lag
+    fits; dstate (N, 6) the delay state (``_D_*`` columns); frows (N, 2) the rows with a
+    non-zero force, forgotten as the body fit's rows (column 0), and their count at the
+    body fit's last solve (column 1); eh (N, P + 1, 2) the entries' high-pass
+    (:func:`high_pass_entries`): per entry (0 the front entry, m the preview entry m) its
+    last input and output.
     """
     (started, settings, bq, fit_sos, ins_sos, ref_sos, taps, k0, dstate, cand, steps,
      zf, zb, zi, zr, ring, iring, ering, pos, count, b_aa, b_ay, gain, body_ok, frows,

@@ -241,7 +241,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--fit-band", type=_band, default=None, metavar="LO,HI",
                     help="the estimator's fit band [Hz] (its default, 0.5,20)")
     ap.add_argument("--fit-shelf", type=_shelf, default=None, metavar="HZ,GAIN",
-                    help="the estimator's fit_shelf: content below HZ weighted by GAIN; "
+                    help="the estimator's fit_shelf: corner HZ, low-frequency gain GAIN; "
                          "none = no shelf (its default)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)

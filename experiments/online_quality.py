@@ -777,8 +777,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--fit-band", type=_band, default=None, metavar="LO,HI",
                     help="wheel_eom_delay's band, the fit band [Hz] (its default, 0.5,20)")
     ap.add_argument("--fit-shelf", type=_shelf, default=None, metavar="HZ,GAIN",
-                    help="wheel_eom_delay's fit_shelf: a low shelf after the fit band, "
-                         "content below HZ weighted by GAIN; none = no shelf (its default)")
+                    help="wheel_eom_delay's fit_shelf: a first-order low shelf after the "
+                         "fit band, corner HZ, low-frequency gain GAIN; none = no shelf "
+                         "(its default)")
     ap.add_argument("--preview-hp", type=_non_negative, default=None, metavar="HZ",
                     help="wheel_eom_delay's preview_hp [Hz], 0 = off (its default)")
     ap.add_argument("--estimator", type=_estimator, default=ESTIMATOR,

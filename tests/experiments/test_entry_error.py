@@ -49,6 +49,7 @@ def test_one_short_cell(tmp_path, capsys):
                 "--score-seconds", "8", "--out", str(out)])
     record = json.loads((out / "results.json").read_text())
     assert record["command"].startswith("python -m experiments.entry_error --class C")
+    assert record["estimator_options"] == {}  # the estimator's defaults
     assert not list(out.glob("*.tmp"))
     assert res["delay"]["true"] == pytest.approx(13.0)  # the paper's car at 20 m/s
     assert res["entries"] == list(range(1, len(res["observed"]) + 1))
