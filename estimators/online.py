@@ -203,12 +203,17 @@ def _shown(speed: np.ndarray) -> np.ndarray:
     return bad if bad.size else speed.min(keepdims=True).ravel()
 
 
+def _band_sections(band: tuple[float, float], dt: float) -> NDArray[np.float64]:
+    """Second-order sections of a causal Butterworth band pass (order 4 prototype)."""
+    return np.ascontiguousarray(butter(4, band, btype="band", fs=1 / dt, output="sos"))
+
+
 def _fit_sections(band: tuple[float, float], shelf: tuple[float, float] | None,
                   dt: float) -> NDArray[np.float64]:
-    """Second-order sections of the fit's filter: the Butterworth band pass (order 4
-    prototype) and, if ``shelf`` is ``(corner, gain)``, the low shelf
-    ``(s + gain w_c) / (s + w_c)`` (bilinear, ``w_c = 2 pi corner``)."""
-    sos = butter(4, band, btype="band", fs=1 / dt, output="sos")
+    """Second-order sections of the fit's filter: the band pass (:func:`_band_sections`)
+    and, if ``shelf`` is ``(corner, gain)``, the low shelf ``(s + gain w_c) / (s + w_c)``
+    (bilinear, ``w_c = 2 pi corner``)."""
+    sos = _band_sections(band, dt)
     if shelf is not None:
         wc = 2.0 * math.pi * shelf[0]
         b, a = bilinear([1.0, shelf[1] * wc], [1.0, wc], fs=1 / dt)
@@ -408,8 +413,7 @@ class OnlineRoadEstimator:
             entry_pole=math.exp(-2.0 * math.pi * preview_hp * dt)))
         self._bq = _sections(f_hp, dt)
         self._fit_sos = _fit_sections(band, fit_shelf, dt)
-        self._ins_sos = np.ascontiguousarray(butter(4, instrument_band, btype="band",
-                                                    fs=1 / dt, output="sos"))
+        self._ins_sos = _band_sections(instrument_band, dt)
         # The reference's high-pass (a pass-through placeholder when rear_hp is 0: unused).
         self._ref_sos = (np.ascontiguousarray(butter(2, rear_hp, btype="highpass", fs=1 / dt,
                                                      output="sos"))

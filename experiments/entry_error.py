@@ -54,12 +54,10 @@ from experiments.online_quality import (
     _band,
     _positive,
     _shelf,
-    _shown_option,
-    estimator_problem,
+    estimator_options,
     run_episode,
     sample_bound,
     score_entries,
-    shelf_option,
 )
 from road_env.estimator import resolve_estimator
 from road_env.params import VehicleParams
@@ -252,16 +250,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                  f"--episode-seconds ({args.episode_seconds:g})")
     if args.out.exists() and not args.out.is_dir():
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
-    options: dict[str, Any] = {}
-    if args.fit_band is not None:
-        options["band"] = args.fit_band
-    if args.fit_shelf is not None:
-        options["fit_shelf"] = shelf_option(args.fit_shelf)
-    problem = estimator_problem(options) if options else None
-    if problem:
-        given = ", ".join(f"--{flag} {_shown_option(value)}" for flag, value in (
-            ("fit-band", args.fit_band), ("fit-shelf", args.fit_shelf)) if value is not None)
-        ap.error(f"{given}: {problem}")
+    options = estimator_options(ap, {"fit-band": args.fit_band, "fit-shelf": args.fit_shelf})
     results = run(args.road_class, args.speed, args.policy, args.seed, args.episode_seconds,
                   args.score_seconds, options)
     about = (f"Class {args.road_class}, {args.speed:g} m/s, {args.policy}, seed {args.seed}: "

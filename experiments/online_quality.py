@@ -88,11 +88,13 @@ __all__ = [
     "POLICIES",
     "SKYHOOK_C",
     "TARGET_MAC",
+    "estimator_options",
     "estimator_problem",
     "main",
     "run",
     "run_episode",
     "score_tail",
+    "shelf_option",
     "summarise",
 ]
 
@@ -689,6 +691,26 @@ def shelf_option(value: tuple[float, float] | str) -> tuple[float, float] | None
     return None if value == "none" else value
 
 
+_OPTION_OF_FLAG = {"instrument-band": "instrument_band", "fit-band": "band",
+                   "fit-shelf": "fit_shelf", "preview-hp": "preview_hp"}
+
+
+def estimator_options(ap: argparse.ArgumentParser, flags: dict[str, Any],
+                      estimator: str = ESTIMATOR) -> dict[str, Any]:
+    """The estimator's keyword arguments of the command-line ``flags`` given (``{flag:
+    parsed value or None}``, flags of :data:`_OPTION_OF_FLAG`), in their order; if the
+    estimator rejects them, ``ap.error`` naming the flags and their values (before any
+    output is written)."""
+    given = {flag: value for flag, value in flags.items() if value is not None}
+    options = {_OPTION_OF_FLAG[flag]: shelf_option(value) if flag == "fit-shelf" else value
+               for flag, value in given.items()}
+    problem = estimator_problem(options, estimator) if options else None
+    if problem:
+        ap.error(", ".join(f"--{flag} {_shown_option(value)}" for flag, value in given.items())
+                 + f": {problem}")
+    return options
+
+
 def _policies(text: str) -> tuple[str, ...]:
     names = tuple(p.strip() for p in text.split(","))
     bad = [p for p in names if p not in POLICIES]
@@ -794,21 +816,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                  f"--episode-seconds ({args.episode_seconds:g})")
     if args.out.exists() and not args.out.is_dir():
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
-    options = {} if args.instrument_band is None else {"instrument_band": args.instrument_band}
-    if args.fit_band is not None:
-        options["band"] = args.fit_band
-    if args.fit_shelf is not None:
-        options["fit_shelf"] = shelf_option(args.fit_shelf)
-    if args.preview_hp is not None:
-        options["preview_hp"] = args.preview_hp
-    if options:
-        problem = estimator_problem(options, args.estimator)
-        if problem:
-            given = ", ".join(f"--{flag} {_shown_option(value)}" for flag, value in (
-                ("instrument-band", args.instrument_band), ("fit-band", args.fit_band),
-                ("fit-shelf", args.fit_shelf), ("preview-hp", args.preview_hp))
-                if value is not None)
-            ap.error(f"{given}: {problem}")
+    options = estimator_options(ap, {
+        "instrument-band": args.instrument_band, "fit-band": args.fit_band,
+        "fit-shelf": args.fit_shelf, "preview-hp": args.preview_hp}, args.estimator)
     args.out.mkdir(parents=True, exist_ok=True)
     results = run(args.classes, args.speeds, args.policies, args.seed, args.episode_seconds,
                   args.score_seconds, args.sensor_noise,
