@@ -9,7 +9,8 @@ warm-up drive).
 from gymnasium.envs.registration import register
 
 from road_env.config import REGISTERED_KWARGS
-from road_env.dynamics import IntegratorSettings, NewtonConvergenceError
+from road_env.dynamics import NewtonConvergenceError
+from road_env.newmark import IntegratorSettings
 from road_env.params import VehicleParams
 from road_env.road import (
     ROAD_CLASSES,

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from road_env.dynamics import IntegratorSettings
 from road_env.estimator import RoadEstimator, available_estimators
+from road_env.newmark import IntegratorSettings
 from road_env.observation import OBSERVATION_MODES, observation_layout
 from road_env.params import ParamsDistribution, VehicleParams
 from road_env.road import METHODS as ROAD_METHODS

@@ -28,11 +28,8 @@ from road_env.config import HalfCarConfig, episode_options
 from road_env.dynamics import (
     STATUS_OK,
     NewtonConvergenceError,
-    car_constant_row,
     damping_matrix,
-    effective_stiffness,
     mass_matrix,
-    newmark_constants,
     static_equilibrium,
 )
 from road_env.estimator import check_estimator, resolve_estimator
@@ -59,6 +56,7 @@ from road_env.layout import (
     STATE_X,
     record,
 )
+from road_env.newmark import car_constant_row, effective_stiffness, newmark_constants
 from road_env.observation import (
     N_SENSORS,
     NOMINAL_NOISE,

@@ -11,8 +11,8 @@ from gymnasium import spaces
 
 from road_env.config import HalfCarConfig, arguments_table
 from road_env.core import HalfCarCore
-from road_env.dynamics import IntegratorSettings
 from road_env.estimator import RoadEstimator
+from road_env.newmark import IntegratorSettings
 from road_env.observation import OBS_BOUND
 from road_env.params import ParamsDistribution, VehicleParams
 from road_env.reward import REWARD_TERMS

@@ -3,7 +3,7 @@
 One control step of a member (every variant shares it): clip and scale the action (to a
 force, or to a damper coefficient for the semi-active dampers); for each of the
 ``control_dt / sim_dt`` substeps set the actuator forces (lag, damper law), take a Newmark-Newton
-step (:func:`road_env.dynamics.newmark_block`, SIMD over the lanes), run the seat
+step (:func:`road_env.newmark.newmark_block`, SIMD over the lanes), run the seat
 acceleration through the causal Wk filter and add the substep's reward terms
 (:func:`road_env.reward.accumulate_lanes`); then observe
 (:func:`road_env.observation.observe_rows`). A member whose Newton step fails is left as it
@@ -27,8 +27,6 @@ from road_env.dynamics import (
     entries,
     kinematics,
     model_constants,
-    newmark_block,
-    newmark_tuple,
     upper,
 )
 from road_env.layout import (
@@ -63,6 +61,7 @@ from road_env.layout import (
     StepSettings,
     read_step_settings,
 )
+from road_env.newmark import newmark_block, newmark_tuple
 from road_env.observation import add_measurement_noise, observe_rows
 from road_env.reward import ACCUMULATED_TERMS, REWARD_TERMS, STATUS_BUMP_STOP, accumulate_lanes
 

@@ -68,7 +68,7 @@ CAR_CONSTANTS = K_INV_STATIC + 2
 
 # ------------------------------------------------------------------ the block buffer
 LANES = 8
-"""Vehicles stepped together by :func:`road_env.dynamics.newmark_block` (SIMD lanes)."""
+"""Vehicles stepped together by :func:`road_env.newmark.newmark_block` (SIMD lanes)."""
 
 # A block buffer is one flat array of rows, each LANES wide (index row * LANES + lane), so
 # that the lane loops vectorize without run-time alias checks. Rows of the Newmark step:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from road_env.dynamics import kinematics, lane_constants, tyre_forces
+from road_env.dynamics import kinematics, tyre_forces
 from road_env.layout import (
     B_ACC,
     B_CODE,
@@ -40,6 +40,7 @@ from road_env.layout import (
     LANES,
     N_ACCUMULATED,
 )
+from road_env.newmark import lane_constants
 
 __all__ = ["REWARD_TERMS", "ACCUMULATED_TERMS", "STATUS_BUMP_STOP", "accumulate_lanes"]
 

@@ -10,25 +10,27 @@ from numba import njit
 from road_env.dynamics import (
     STATUS_NEWTON_FAILED,
     STATUS_OK,
-    IntegratorSettings,
     NewtonConvergenceError,
     as_rows,
     damping_matrix,
-    effective_stiffness,
     entries,
     input_force,
     mass_matrix,
     model_constants,
     mounts,
-    newmark_constants,
-    newmark_one,
-    newmark_tuple,
     nonlinear_force,
-    record,
     static_equilibrium,
     stiffness_matrix,
     tyre_force_rows,
     upper,
+)
+from road_env.layout import record
+from road_env.newmark import (
+    IntegratorSettings,
+    effective_stiffness,
+    newmark_constants,
+    newmark_one,
+    newmark_tuple,
 )
 from road_env.params import VehicleParams
 from road_env.validation import check_positive, check_signal
@@ -83,7 +85,7 @@ def sensor_rows(xs, vs, accs, l1, l2):
 @njit(cache=True)
 def _simulate_kernel(xs, vs, accs, road, force, p, mdiag, cmat, kbar, nm, tol, max_iter, iters):
     """Rows 1.. of xs, vs, accs from row 0 by the one-vehicle Newmark-Newton step (the step
-    of :func:`road_env.dynamics.newmark_substep`, its constants unpacked once)."""
+    of :func:`road_env.newmark.newmark_substep`, its constants unpacked once)."""
     n = xs.shape[0]
     kt = upper(kbar)
     ct = entries(cmat)

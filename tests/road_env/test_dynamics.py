@@ -12,20 +12,13 @@ from scipy.integrate import solve_ivp
 
 from road_env import IntegratorSettings, NewtonConvergenceError, VehicleParams, simulate
 from road_env.dynamics import (
-    car_constant_row,
     damping_matrix,
-    effective_stiffness,
     entries,
     linear_state_space,
     mass_matrix,
     model_constants,
-    newmark_block,
-    newmark_constants,
-    newmark_substep,
-    newmark_tuple,
     nonlinear_force,
     nonlinear_jacobian,
-    record,
     static_equilibrium,
     stiffness_matrix,
     upper,
@@ -43,6 +36,15 @@ from road_env.layout import (
     BLOCK_ROWS,
     CAR_CONSTANTS,
     LANES,
+    record,
+)
+from road_env.newmark import (
+    car_constant_row,
+    effective_stiffness,
+    newmark_block,
+    newmark_constants,
+    newmark_substep,
+    newmark_tuple,
 )
 
 # A strongly non-linear variant, so that the tests see the non-linear terms (with the paper's
