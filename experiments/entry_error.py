@@ -5,9 +5,10 @@ comes from, in one cell of the quality table.
 oracle's same entry and gives each a *sample bound*, what the best fixed linear reading of
 the exact 100 Hz samples reaches. Where an entry misses 0.9 but its sample bound does not,
 something between the exact samples and the observation costs the difference. This command
-separates the candidates on one drive (``--class``, ``--speed``, ``--policy``, ``--seed`` as
-in the quality command; the default estimator ``wheel_eom_delay``, its defaults but for the
-fit band ``--fit-band`` and the fit's low shelf ``--fit-shelf``):
+separates the candidates on one drive (``--class``, ``--speed``, ``--policy``, ``--seed``,
+``--car`` and ``--speed-bias`` as in the quality command; the default estimator
+``wheel_eom_delay``, its defaults but for the fit band ``--fit-band``, the fit's low
+shelf ``--fit-shelf`` and the start of the delay fit's rows ``--settle``):
 
 * ``observed``: the entries as the agent sees them (sensor noise x1, the registered id's).
 * ``no noise``: the same drive with ``sensor_noise=0`` (the road is the same: the noise has
@@ -24,7 +25,7 @@ in frequency bands (order-4 zero-phase Butterworth band-passes of the scored tai
 without noise: the band that dominates is where the estimate, not its reading, falls short.
 And the corner coefficients the estimator used over the scored tail (``a_1..a_3`` of its
 corner relation, mean and standard deviation), each against the linearised vehicle's
-(``m_w / k_w``, ``-k_b / k_w``, ``-b_b / k_w`` of the paper's car: read for this
+(``m_w / k_w``, ``-k_b / k_w``, ``-b_b / k_w`` of the car driven: read for this
 comparison only, the estimator never sees them). ``a_4``, the force's, is left out: a
 passive drive does not identify it.
 
@@ -45,6 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from estimators.history import lagrange4
+from estimators.identification import perturbed_params
 from estimators.metrics import bandpass, mac
 from experiments._cli import command_line
 from experiments._io import publish_table
@@ -52,6 +54,7 @@ from experiments.online_quality import (
     ESTIMATOR,
     POLICIES,
     _band,
+    _bias,
     _positive,
     _shelf,
     estimator_options,
@@ -63,6 +66,7 @@ from road_env.estimator import resolve_estimator
 from road_env.params import VehicleParams
 
 __all__ = [
+    "CARS",
     "COEFFICIENTS",
     "ERROR_BANDS",
     "exact_read_entries",
@@ -98,6 +102,9 @@ def exact_read_entries(road: NDArray, lag: NDArray, t: NDArray, i: int) -> NDArr
     return np.where(b0 >= 1, four, linear) - road[t, 1]
 
 
+CARS = ("nominal", "perturbed")
+"""The vehicles of ``--car``: the paper's, and the quality table's perturbed one."""
+
 COEFFICIENTS = ("a_1", "a_2", "a_3")
 """The corner coefficients compared with the vehicle's (wheel acceleration, deflection,
 deflection rate)."""
@@ -126,10 +133,13 @@ def _band_rms(x: NDArray, dt: float, k: int) -> list[float]:
 
 def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", seed: int = 4,
         episode_seconds: float = 60.0, score_seconds: float = 40.0,
-        options: dict[str, Any] | None = None) -> dict[str, Any]:
+        options: dict[str, Any] | None = None, car: str = "nominal",
+        speed_bias: float | None = None) -> dict[str, Any]:
     """Drive the cell with noise x1 and without; score every entry valid in both.
-    ``options`` are the estimator's keyword arguments (``band``, ``fit_shelf``; none: its
-    defaults).
+    ``options`` are the estimator's keyword arguments (``band``, ``fit_shelf``, ``settle``;
+    none: its defaults); ``car`` the vehicle, one of :data:`CARS` (``"perturbed"``:
+    :func:`estimators.identification.perturbed_params`, the quality table's); ``speed_bias``
+    the reset option of the measured speed (None: the env's draw).
 
     Returns
     -------
@@ -143,14 +153,17 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
         ``coefficient_ratio`` / ``coefficient_ratio_no_noise`` (``mean`` and ``sd`` over
         the tail of the estimator's over the vehicle's, (2, 3)), and ``seconds``.
     """
+    if car not in CARS:
+        raise ValueError(f"car must be one of {CARS}; got {car!r}")
     start = time.perf_counter()
+    params = perturbed_params() if car == "perturbed" else None
     factory: Any = ESTIMATOR
     if options:
         factory = functools.partial(resolve_estimator(ESTIMATOR), **options)
-    noisy = run_episode(road_class, speed, policy, seed, episode_seconds, 1.0,
-                        estimator=factory)
-    clean = run_episode(road_class, speed, policy, seed, episode_seconds, 0.0,
-                        estimator=factory)
+    noisy = run_episode(road_class, speed, policy, seed, episode_seconds, 1.0, params=params,
+                        estimator=factory, speed_bias=speed_bias)
+    clean = run_episode(road_class, speed, policy, seed, episode_seconds, 0.0, params=params,
+                        estimator=factory, speed_bias=speed_bias)
     for ep in (noisy, clean):
         if ep["terminated"]:
             raise RuntimeError(f"the {road_class}/{speed:g} m/s drive terminated: {ep['error']}")
@@ -165,7 +178,7 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
     out: dict[str, list[float]] = {"observed": [], "no_noise": [], "exact_read": [],
                                    "exact_read_estimated_delay": [], "sample_bound": []}
     rear = road[:, 1]
-    truth = linearised_coefficients(VehicleParams.paper())
+    truth = linearised_coefficients(params or VehicleParams.paper())
     for i in entries:
         t = np.arange(n - k, n - i)
         oracle = rear[t + i] - rear[t]
@@ -177,6 +190,7 @@ def run(road_class: str = "B", speed: float = 30.0, policy: str = "passive", see
             float(mac(oracle, exact_read_entries(road, lag_est, t, i))))
         out["sample_bound"].append(sample_bound(road, lag_true, i, t))
     return {"class": road_class, "speed": float(speed), "policy": policy, "seed": seed,
+            "car": car, "speed_bias": speed_bias,
             "episode_seconds": episode_seconds, "score_seconds": score_seconds,
             "estimator": ESTIMATOR, "estimator_options": dict(options or {}),
             "entries": entries, **out,
@@ -234,6 +248,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--speed", type=_positive, default=30.0, help="[m/s] (30)")
     ap.add_argument("--policy", default="passive", choices=list(POLICIES))
     ap.add_argument("--seed", type=int, default=4, help="seed of the drive (4)")
+    ap.add_argument("--car", default="nominal", choices=CARS,
+                    help="the paper's car or the quality table's perturbed one (nominal)")
+    ap.add_argument("--speed-bias", type=_bias, default=None,
+                    help="reset option speed_bias, relative, e.g. -0.03 (none: the env's draw)")
     ap.add_argument("--episode-seconds", type=_positive, default=60.0)
     ap.add_argument("--score-seconds", type=_positive, default=40.0)
     ap.add_argument("--fit-band", type=_band, default=None, metavar="LO,HI",
@@ -241,6 +259,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--fit-shelf", type=_shelf, default=None, metavar="HZ,GAIN",
                     help="the estimator's fit_shelf: corner HZ, low-frequency gain GAIN; "
                          "none = no shelf (its default)")
+    ap.add_argument("--settle", type=_positive, default=None, metavar="S",
+                    help="the estimator's settle [s]: its delay fit's rows start this long "
+                         "after its body_start (its default, 2)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
     if args.seed < 0:
@@ -250,10 +271,13 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                  f"--episode-seconds ({args.episode_seconds:g})")
     if args.out.exists() and not args.out.is_dir():
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
-    options = estimator_options(ap, {"fit-band": args.fit_band, "fit-shelf": args.fit_shelf})
+    options = estimator_options(ap, {"fit-band": args.fit_band, "fit-shelf": args.fit_shelf,
+                                     "settle": args.settle})
     results = run(args.road_class, args.speed, args.policy, args.seed, args.episode_seconds,
-                  args.score_seconds, options)
-    about = (f"Class {args.road_class}, {args.speed:g} m/s, {args.policy}, seed {args.seed}: "
+                  args.score_seconds, options, args.car, args.speed_bias)
+    bias = "" if args.speed_bias is None else f", speed bias {args.speed_bias:+g}"
+    about = (f"Class {args.road_class}, {args.speed:g} m/s, {args.policy}, seed {args.seed}, "
+             f"{args.car} car{bias}: "
              "MAC of every valid rear-preview entry against the oracle's over the last "
              f"{args.score_seconds:g} s, then the front estimate's error by band and the "
              "corner coefficients the estimator used against the linearised vehicle's.")

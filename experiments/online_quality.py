@@ -692,7 +692,7 @@ def shelf_option(value: tuple[float, float] | str) -> tuple[float, float] | None
 
 
 _OPTION_OF_FLAG = {"instrument-band": "instrument_band", "fit-band": "band",
-                   "fit-shelf": "fit_shelf", "preview-hp": "preview_hp"}
+                   "fit-shelf": "fit_shelf", "preview-hp": "preview_hp", "settle": "settle"}
 
 
 def estimator_options(ap: argparse.ArgumentParser, flags: dict[str, Any],
@@ -804,6 +804,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                          "(its default)")
     ap.add_argument("--preview-hp", type=_non_negative, default=None, metavar="HZ",
                     help="wheel_eom_delay's preview_hp [Hz], 0 = off (its default)")
+    ap.add_argument("--settle", type=_positive, default=None, metavar="S",
+                    help="wheel_eom_delay's settle [s]: the delay fit's rows start this long "
+                         "after its body_start (its default, 2)")
     ap.add_argument("--estimator", type=_estimator, default=ESTIMATOR,
                     help=f"registered estimator name ({ESTIMATOR})")
     ap.add_argument("--speed-bias", type=_bias, default=None,
@@ -818,7 +821,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         ap.error(f"--out {str(args.out)!r} exists and is not a directory")
     options = estimator_options(ap, {
         "instrument-band": args.instrument_band, "fit-band": args.fit_band,
-        "fit-shelf": args.fit_shelf, "preview-hp": args.preview_hp}, args.estimator)
+        "fit-shelf": args.fit_shelf, "preview-hp": args.preview_hp, "settle": args.settle},
+        args.estimator)
     args.out.mkdir(parents=True, exist_ok=True)
     results = run(args.classes, args.speeds, args.policies, args.seed, args.episode_seconds,
                   args.score_seconds, args.sensor_noise,

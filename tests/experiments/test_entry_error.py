@@ -77,9 +77,36 @@ def test_one_short_cell(tmp_path, capsys):
     (["--fit-shelf", "2,0.25", "--fit-band", "0.01,20"],
      "--fit-band 0.01,20, --fit-shelf 2,0.25: f_hp"),
     (["--fit-shelf", "2,0"], "0 < GAIN < 1"),
+    (["--car", "sports"], "--car"),
+    (["--settle", "7"], "--settle 7: warmup=10.0 s leaves less than"),
+    (["--speed-bias", "nan"], "--speed-bias"),
 ])
 def test_bad_input_names_the_option(tmp_path, capsys, argv, message):
     with pytest.raises(SystemExit):
         main(argv + ["--out", str(tmp_path / "out")])
     assert message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_perturbed_car_and_a_speed_bias(tmp_path):
+    from estimators.identification import perturbed_params
+    from experiments.entry_error import linearised_coefficients
+
+    res = main(["--class", "C", "--speed", "20", "--seed", "1", "--episode-seconds", "20",
+                "--score-seconds", "8", "--car", "perturbed", "--speed-bias", "-0.03",
+                "--out", str(tmp_path / "ee")])
+    assert res["car"] == "perturbed" and res["speed_bias"] == -0.03
+    # Scored against the perturbed vehicle's coefficients, which differ from the paper's.
+    assert res["coefficients"] == linearised_coefficients(perturbed_params())
+    assert res["coefficients"] != [pytest.approx([36 / 1e5, -16000 / 1e5, -100 / 1e5])] * 2
+    # The prior is 3 % long; the estimator's delay comes back to within 1 % of the truth.
+    assert res["delay"]["estimated_mean"] == pytest.approx(res["delay"]["true"], rel=0.01)
+    record = json.loads((tmp_path / "ee" / "results.json").read_text())
+    assert "--car perturbed --speed-bias -0.03" in record["command"]
+
+
+def test_run_rejects_an_unknown_car():
+    from experiments.entry_error import run
+
+    with pytest.raises(ValueError, match="car must be one of"):
+        run(car="sports")

@@ -96,6 +96,8 @@ def test_summary_marks_failed_cells():
     (["--fit-shelf", "2,1.5"], "0 < GAIN < 1"),
     (["--fit-shelf", "80,0.5"], "--fit-shelf 80,0.5: fit_shelf must be"),
     (["--instrument-band", "6,12", "--preview-hp", "0.6"], "--preview-hp 0.6: preview_hp"),
+    (["--settle", "0"], "--settle"),
+    (["--settle", "7"], "--settle 7: warmup=10.0 s leaves less than"),
 ])
 def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as err:
@@ -106,19 +108,21 @@ def test_bad_cli_input_is_a_clear_error(tmp_path, capsys, args, message):
 
 
 def test_estimator_options_reach_the_estimator(tmp_path):
-    """--instrument-band, --fit-band and --fit-shelf change the estimate (and are
-    recorded), their defaults do not."""
+    """--instrument-band, --fit-band, --fit-shelf and --settle change the estimate (and
+    are recorded), their defaults do not."""
     args = ["--classes", "A", "--speeds", "25", "--policies", "skyhook", "--episode-seconds",
             "15", "--score-seconds", "5"]
     default = main(["--out", str(tmp_path / "a"), *args])
-    for option, same_value, other_value in (("--instrument-band", "6,12", "2,12"),
-                                            ("--fit-band", "0.5,20", "0.5,25"),
-                                            ("--fit-shelf", "none", "2,0.25")):
+    for option, same_value, other_value, recorded in (
+            ("--instrument-band", "6,12", "2,12", (2.0, 12.0)),
+            ("--fit-band", "0.5,20", "0.5,25", (0.5, 25.0)),
+            ("--fit-shelf", "none", "2,0.25", (2.0, 0.25)),
+            ("--settle", "2", "3", 3.0)):
         key = option[2:].replace("-", "_")
         key = "band" if key == "fit_band" else key
         same = main(["--out", str(tmp_path / "b"), *args, option, same_value])
         other = main(["--out", str(tmp_path / "c"), *args, option, other_value])
-        assert other["estimator_options"][key] == tuple(float(v) for v in other_value.split(","))
+        assert other["estimator_options"][key] == recorded
         assert default["cells"][0]["mac"] == same["cells"][0]["mac"]
         assert default["cells"][0]["mac"] != other["cells"][0]["mac"]
 
