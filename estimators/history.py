@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from road_env.comfort import sos_step_at
+from road_env.sos import sos_step_at
 
 __all__ = ["ALIAS_GAIN", "blend_reference", "lagrange4", "preview_from_history", "ring_row"]
 

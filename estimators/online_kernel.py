@@ -18,8 +18,8 @@ from numba.experimental import structref
 from numpy.typing import NDArray
 from scipy.signal import bilinear
 
-from road_env.comfort import sos_section, sos_step_at
 from road_env.layout import ArrayStructType, record_reader
+from road_env.sos import sos_section, sos_step_at
 
 from ._checks import check_batch
 from .history import blend_reference, lagrange4, preview_from_history, ring_row
@@ -140,7 +140,7 @@ def _set_lag(i, lag, lead, taps, k0, dstate):
 @njit(inline="always")
 def _bq(c, k, z, i, j, x):
     """Row k of a biquad table c (n, 6), state ``z[i, j]`` (2,):
-    :func:`road_env.comfort.sos_section`. The arrays are indexed here, not passed as views
+    :func:`road_env.sos.sos_section`. The arrays are indexed here, not passed as views
     of their rows: a view costs reference counting on every call."""
     y, z[i, j, 0], z[i, j, 1] = sos_section(c[k, 0], c[k, 1], c[k, 2], c[k, 4], c[k, 5], x,
                                             z[i, j, 0], z[i, j, 1])

@@ -5,7 +5,7 @@ Two uses, two implementations of the same analog weighting:
 * :func:`iso2631` evaluates a recorded vertical acceleration offline. It applies the
   analog Wk response (:func:`wk_response`) in the frequency domain, so the gain is exact at
   every frequency below Nyquist whatever the sample step.
-* :class:`WkFilter` and :func:`sos_step` filter one sample at a time, causally, for use
+* :class:`WkFilter` and :func:`road_env.sos.sos_step` filter one sample at a time, causally, for use
   inside the simulation loop (reward terms, observations). They run the digital filter of
   :func:`wk_sos`, whose gain matches the analog Wk to 0.02 % from 0.1 Hz to 0.4/dt for
   every accepted ``dt`` (see :func:`wk_sos`).
@@ -26,6 +26,8 @@ import scipy.fft
 import scipy.signal
 from numpy.typing import ArrayLike
 
+from road_env.sos import sos_step_at
+
 __all__ = [
     "DT_MAX",
     "DT_MIN",
@@ -34,8 +36,6 @@ __all__ = [
     "WkFilter",
     "comfort_category",
     "iso2631",
-    "sos_step",
-    "sos_step_at",
     "wk_response",
     "wk_sos",
     "wk_weighted",
@@ -327,56 +327,6 @@ def wk_sos(dt: float) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def sos_step(sos: np.ndarray, zi: np.ndarray, x: float) -> float:
-    """Filter one sample through second-order sections; the state is updated in place.
-
-    Direct form II transposed with exactly the state convention of
-    ``scipy.signal.sosfilt``: a loop of ``sos_step`` over a signal equals ``sosfilt(sos, x,
-    zi=zi)`` and leaves ``zi`` equal to its final state. Compiled with numba, allocation
-    free, callable from other njit code.
-
-    Parameters
-    ----------
-    sos : numpy.ndarray, shape (n_sections, 6), float64
-        Rows ``[b0, b1, b2, 1, a1, a2]``; ``a0`` must be 1 (it is not read).
-    zi : numpy.ndarray, shape (n_sections, 2), float64
-        Filter state, modified in place.
-    x : float
-        Input sample.
-
-    Returns
-    -------
-    float
-        Output sample.
-    """
-    y = x
-    for k in range(sos.shape[0]):
-        y, zi[k, 0], zi[k, 1] = sos_section(sos[k, 0], sos[k, 1], sos[k, 2], sos[k, 4],
-                                            sos[k, 5], y, zi[k, 0], zi[k, 1])
-    return y
-
-
-@numba.njit(inline="always")
-def sos_section(b0: float, b1: float, b2: float, a1: float, a2: float, x: float, z0: float,
-                z1: float) -> tuple[float, float, float]:
-    """One second-order section, direct form II transposed: (output, new z0, new z1)."""
-    out = b0 * x + z0
-    return out, b1 * x - a1 * out + z1, b2 * x - a2 * out
-
-
-@numba.njit(inline="always")
-def sos_step_at(sos: np.ndarray, z: np.ndarray, r: int, x: float) -> float:
-    """:func:`sos_step` with the state ``z[r]`` of a stack of states ``z`` (n, n_sections,
-    2), indexed in place: the same arithmetic without a view of the row, which in compiled
-    loops over many filters costs numba's reference counting on every call."""
-    y = x
-    for k in range(sos.shape[0]):
-        y, z[r, k, 0], z[r, k, 1] = sos_section(sos[k, 0], sos[k, 1], sos[k, 2], sos[k, 4],
-                                                sos[k, 5], y, z[r, k, 0], z[r, k, 1])
-    return y
-
-
-@numba.njit(cache=True)
 def _sos_step_batch(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
     """``y[i] = sos_step(sos, zi[i], x[i])`` for every batch member i."""
     for i in range(x.shape[0]):
@@ -386,7 +336,7 @@ def _sos_step_batch(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, y: np.ndarra
 class WkFilter:
     """Causal, stateful, batched Wk weighting of an acceleration, one sample per call.
 
-    Runs the digital filter of :func:`wk_sos` through :func:`sos_step` for ``n``
+    Runs the digital filter of :func:`wk_sos` through :func:`road_env.sos.sos_step` for ``n``
     independent signals (e.g. the members of a vector environment). The state starts at
     zero (the signal is taken as zero before the first sample).
 

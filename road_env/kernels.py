@@ -20,7 +20,6 @@ import numpy as np
 from numba import njit
 from numba.experimental import structref
 
-from road_env.comfort import sos_section
 from road_env.dynamics import (
     STATUS_NEWTON_FAILED,
     STATUS_NONFINITE,
@@ -64,6 +63,7 @@ from road_env.layout import (
 from road_env.newmark import newmark_block, newmark_tuple
 from road_env.observation import add_measurement_noise, observe_rows
 from road_env.reward import ACCUMULATED_TERMS, REWARD_TERMS, STATUS_BUMP_STOP, accumulate_lanes
+from road_env.sos import sos_section
 
 __all__ = ["BATCH_FIELDS", "StepBatch", "StepSettings", "STATUS_MESSAGES", "step_batch",
            "step_kernel", "warm_kernel", "warm_record_kernel"]

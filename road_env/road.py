@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 from scipy import signal
 
-from road_env.comfort import sos_section
+from road_env.sos import sos_section
 from road_env.validation import check_nonnegative, check_positive
 
 __all__ = [

@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numba
 import numpy as np
 import pytest
 import scipy.signal
@@ -23,7 +22,6 @@ from road_env.comfort import (
     WkFilter,
     comfort_category,
     iso2631,
-    sos_step,
     wk_response,
     wk_sos,
     wk_weighted,
@@ -104,30 +102,6 @@ def test_wk_sos_gain_follows_analog_response_up_to_0p4_fs(dt: float) -> None:
     f = np.geomspace(0.1, min(0.4 / dt, 400.0), 500)
     gain = _digital_gain(wk_sos(dt), f, dt)
     np.testing.assert_allclose(gain, np.abs(wk_response(f)), rtol=1e-3)
-
-
-@numba.njit
-def _filter_loop(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """sos_step called from compiled code, as the physics kernel does."""
-    y = np.empty_like(x)
-    for i in range(x.size):
-        y[i] = sos_step(sos, zi, x[i])
-    return y
-
-
-@pytest.mark.parametrize(
-    "sos",
-    [wk_sos(1e-3), scipy.signal.butter(4, [0.05, 0.3], btype="band", output="sos")],
-    ids=["wk", "butterworth"],
-)
-def test_sos_step_loop_equals_scipy_sosfilt(sos: np.ndarray) -> None:
-    rng = np.random.default_rng(1)
-    x = rng.standard_normal(5000)
-    zi0 = rng.standard_normal((sos.shape[0], 2))
-    expected, zf = scipy.signal.sosfilt(sos, x, zi=zi0.copy())
-    zi = zi0.copy()
-    np.testing.assert_allclose(_filter_loop(sos, zi, x), expected, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(zi, zf, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("dt", [1e-3, 5e-3])
