@@ -5,10 +5,11 @@ comes from, in one cell of the quality table.
 oracle's same entry and gives each a *sample bound*, what the best fixed linear reading of
 the exact 100 Hz samples reaches. Where an entry misses 0.9 but its sample bound does not,
 something between the exact samples and the observation costs the difference. This command
-separates the candidates on one drive (``--class``, ``--speed``, ``--policy``, ``--seed``,
-``--car`` and ``--speed-bias`` as in the quality command; the default estimator
+separates the candidates on one drive (``--class``, ``--speed``, ``--policy``, ``--seed``
+and ``--speed-bias`` as in the quality command, ``--car`` the quality table's nominal or
+perturbed car; the default estimator
 ``wheel_eom_delay``, its defaults but for the fit band ``--fit-band``, the fit's low
-shelf ``--fit-shelf`` and the start of the delay fit's rows ``--settle``):
+shelf ``--fit-shelf`` and the start of its delay rows ``--settle``):
 
 * ``observed``: the entries as the agent sees them (sensor noise x1, the registered id's).
 * ``no noise``: the same drive with ``sensor_noise=0`` (the road is the same: the noise has
@@ -260,8 +261,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     help="the estimator's fit_shelf: corner HZ, low-frequency gain GAIN; "
                          "none = no shelf (its default)")
     ap.add_argument("--settle", type=_positive, default=None, metavar="S",
-                    help="the estimator's settle [s]: its delay fit's rows start this long "
-                         "after its body_start (its default, 2)")
+                    help="the estimator's settle [s]: its delay fit's rows and candidate-lag "
+                         "fits start this long after its body_start (its default, 2)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
     if args.seed < 0:

@@ -805,8 +805,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--preview-hp", type=_non_negative, default=None, metavar="HZ",
                     help="wheel_eom_delay's preview_hp [Hz], 0 = off (its default)")
     ap.add_argument("--settle", type=_positive, default=None, metavar="S",
-                    help="wheel_eom_delay's settle [s]: the delay fit's rows start this long "
-                         "after its body_start (its default, 2)")
+                    help="wheel_eom_delay's settle [s]: its delay fit's rows and candidate-lag "
+                         "fits start this long after its body_start (its default, 2)")
     ap.add_argument("--estimator", type=_estimator, default=ESTIMATOR,
                     help=f"registered estimator name ({ESTIMATOR})")
     ap.add_argument("--speed-bias", type=_bias, default=None,

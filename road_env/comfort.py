@@ -5,10 +5,10 @@ Two uses, two implementations of the same analog weighting:
 * :func:`iso2631` evaluates a recorded vertical acceleration offline. It applies the
   analog Wk response (:func:`wk_response`) in the frequency domain, so the gain is exact at
   every frequency below Nyquist whatever the sample step.
-* :class:`WkFilter` and :func:`road_env.sos.sos_step` filter one sample at a time, causally, for use
-  inside the simulation loop (reward terms, observations). They run the digital filter of
-  :func:`wk_sos`, whose gain matches the analog Wk to 0.02 % from 0.1 Hz to 0.4/dt for
-  every accepted ``dt`` (see :func:`wk_sos`).
+* :class:`WkFilter` filters one sample at a time, causally, for use inside the simulation
+  loop (reward terms, observations), through the steppers of :mod:`road_env.sos`. It runs
+  the digital filter of :func:`wk_sos`, whose gain matches the analog Wk to 0.02 % from
+  0.1 Hz to 0.4/dt for every accepted ``dt`` (see :func:`wk_sos`).
 
 Wk is the principal weighting of ISO 2631-1:1997 for vertical (z-axis) whole-body
 vibration at the seat surface; comfort categories follow its Annex C.
@@ -336,9 +336,9 @@ def _sos_step_batch(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, y: np.ndarra
 class WkFilter:
     """Causal, stateful, batched Wk weighting of an acceleration, one sample per call.
 
-    Runs the digital filter of :func:`wk_sos` through :func:`road_env.sos.sos_step` for ``n``
-    independent signals (e.g. the members of a vector environment). The state starts at
-    zero (the signal is taken as zero before the first sample).
+    Runs the digital filter of :func:`wk_sos` through :func:`road_env.sos.sos_step_at` for
+    ``n`` independent signals (e.g. the members of a vector environment). The state starts
+    at zero (the signal is taken as zero before the first sample).
 
     Parameters
     ----------

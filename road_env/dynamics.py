@@ -2,8 +2,8 @@
 
 This is the only implementation of the model. The Newmark integrator that steps it
 (:mod:`road_env.newmark`) and the static equilibrium here share one Newton-Raphson solve
-of ``R = K X + F_NL(X, h) - f`` (:func:`_newton`), written on scalars and tuples in small
-always-inlined pieces.
+of ``R = kmat X + F_NL(X, h) - f`` (:func:`_newton`; ``kmat`` is K for the equilibrium,
+Kbar for a Newmark step), written on scalars and tuples in small always-inlined pieces.
 
 Model (paper Eq. 1-9, matrices as read in ``docs/model.md``), state
 ``X = [z_d, z_b, phi_b, z_w1, z_w2]``::
@@ -143,7 +143,8 @@ def as_rows(a: np.ndarray, width: int, count: int | None = None) -> tuple[np.nda
 
 
 # Scalars the compiled steps read, hoisted out of the parameter array so that the batch
-# loop below has no memory operand that could alias its block (which lets LLVM vectorize it).
+# loop of road_env.newmark has no memory operand that could alias its block (which lets
+# LLVM vectorize it).
 class ModelConstants(NamedTuple):
     """The vehicle constants that the compiled steps read (paper Table 1, Eq. 1-9)."""
 

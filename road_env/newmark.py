@@ -1,10 +1,10 @@
 """The Newmark-Newton integrator of the half car (paper Eq. 10-14), one car or eight at once.
 
-The open-loop :func:`road_env.simulate` steps one vehicle through :func:`newmark_substep`;
-the single and the native vector environment step vehicles LANES at a time through
-:func:`newmark_block`. Both are built from the same inlined pieces (the Newmark right-hand
-side and update here, the residual and Newton correction of :mod:`road_env.dynamics`) and
-agree bit for bit.
+The open-loop :func:`road_env.simulate` steps one vehicle through :func:`newmark_one` (the
+step of :func:`newmark_substep`, on tuples); the single and the native vector environment
+step vehicles LANES at a time through :func:`newmark_block`. Both are built from the same
+inlined pieces (the Newmark right-hand side and update here, the residual and Newton
+correction of :mod:`road_env.dynamics`) and agree bit for bit.
 
 Implicit Newmark (Eq. 10-14) with the standard constants ``a_0 .. a_5``: at each step
 Newton-Raphson solves ``Kbar X + F_NL(X) = Fbar`` (Eq. 10-12) from the constant-acceleration

@@ -88,21 +88,30 @@ def test_bad_input_names_the_option(tmp_path, capsys, argv, message):
     assert not (tmp_path / "out").exists()
 
 
-def test_the_perturbed_car_and_a_speed_bias(tmp_path):
+def test_the_perturbed_car_a_speed_bias_and_settle_reach_the_drive(tmp_path):
     from estimators.identification import perturbed_params
     from experiments.entry_error import linearised_coefficients
 
-    res = main(["--class", "C", "--speed", "20", "--seed", "1", "--episode-seconds", "20",
-                "--score-seconds", "8", "--car", "perturbed", "--speed-bias", "-0.03",
-                "--out", str(tmp_path / "ee")])
+    args = ["--class", "C", "--speed", "20", "--seed", "1", "--episode-seconds", "20",
+            "--score-seconds", "8", "--car", "perturbed"]
+    res = main(args + ["--speed-bias", "-0.03", "--out", str(tmp_path / "ee")])
     assert res["car"] == "perturbed" and res["speed_bias"] == -0.03
     # Scored against the perturbed vehicle's coefficients, which differ from the paper's.
     assert res["coefficients"] == linearised_coefficients(perturbed_params())
     assert res["coefficients"] != [pytest.approx([36 / 1e5, -16000 / 1e5, -100 / 1e5])] * 2
-    # The prior is 3 % long; the estimator's delay comes back to within 1 % of the truth.
-    assert res["delay"]["estimated_mean"] == pytest.approx(res["delay"]["true"], rel=0.01)
+    # The perturbed car is the one driven: without noise its a_2 is fitted within 2 % (the
+    # paper's car driven would give k_b / k_w 15 % off the perturbed one's).
+    ratio = np.array(res["coefficient_ratio_no_noise"]["mean"])
+    np.testing.assert_allclose(ratio[:, 1], 1.0, atol=0.02)
     record = json.loads((tmp_path / "ee" / "results.json").read_text())
     assert "--car perturbed --speed-bias -0.03" in record["command"]
+    # The bias and settle reach the estimator: each changes the entries.
+    plus = main(args + ["--speed-bias", "0.03", "--out", str(tmp_path / "plus")])
+    later = main(args + ["--speed-bias", "-0.03", "--settle", "3",
+                         "--out", str(tmp_path / "later")])
+    assert later["estimator_options"] == {"settle": 3.0}
+    assert plus["observed"] != res["observed"]
+    assert later["observed"] != res["observed"]
 
 
 def test_run_rejects_an_unknown_car():

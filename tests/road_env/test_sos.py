@@ -13,7 +13,7 @@ from road_env.sos import sos_step, sos_step_at
 
 @numba.njit
 def _filter_loop(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """sos_step called from compiled code, as the physics kernel does."""
+    """sos_step called from compiled code, as the simulation's kernels call the steppers."""
     y = np.empty_like(x)
     for i in range(x.size):
         y[i] = sos_step(sos, zi, x[i])
